@@ -1,0 +1,82 @@
+"""Seeded random encounter generator (``fwca generate``)."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .params import LawParams
+from .scenario import parse_scenario
+from .tomlw import dumps
+
+
+def random_encounter(rng: np.random.Generator, *, n_uav: int, name: str, radius_m: float = 500.0,
+                     spread_m: float = 40.0, params: LawParams = LawParams(),
+                     duration_s: float | None = None) -> dict:
+    """One random encounter as a scenario dict.
+
+    UAVs start ``radius_m`` (+-20 %) from the origin on random bearings and fly
+    straight reference paths through random aim points within ``spread_m`` of
+    it, timed to arrive together: a conflict in most draws.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    n_uav : int
+    name : str
+    radius_m, spread_m : float, m
+    params : LawParams
+    duration_s : float or None, s
+        Default: time to the centre and as long again, plus 20 s.
+    """
+    if n_uav < 2:
+        raise InputError(f"needs at least 2 UAVs, got {n_uav}", key="n_uav")
+    v = params.speed_mps
+    for _ in range(1000):
+        bearings = rng.uniform(0.0, 2.0 * math.pi, n_uav)
+        ranges = radius_m * rng.uniform(0.8, 1.2, n_uav)
+        aims = rng.normal(0.0, spread_m / 2.0, (n_uav, 2))
+        # Start each UAV on its bearing so that it reaches its aim point at t = radius / v.
+        start = aims + ranges[:, None] * np.stack([np.cos(bearings), np.sin(bearings)], -1)
+        d = np.linalg.norm(start[:, None] - start[None], axis=-1) + np.eye(n_uav) * 1e9
+        if d.min() > 4.0 * params.r_safe_m:
+            break
+    else:  # pragma: no cover - only for absurd inputs
+        raise InputError("could not place UAVs apart; reduce n_uav or raise radius_m", key="n_uav")
+    uavs = []
+    for i in range(n_uav):
+        heading = (aims[i] - start[i]) / np.linalg.norm(aims[i] - start[i])
+        end = start[i] + heading * (2.0 * ranges[i] + 1000.0)
+        uavs.append({
+            "id": f"U{i + 1}",
+            "position_m": [round(float(x), 3) for x in start[i]],
+            "heading_deg": round(math.degrees(math.atan2(heading[1], heading[0])) % 360.0, 4),
+            "altitude_m": 100.0,
+            "path_m": [[round(float(x), 3) for x in start[i]], [round(float(x), 3) for x in end]],
+        })
+    dur = duration_s if duration_s is not None else round(2.0 * radius_m * 1.2 / v + 20.0, 1)
+    return {"name": name,
+            "description": f"random {n_uav}-UAV encounter (fwca generate, radius {radius_m:g} m, "
+                           f"aim spread {spread_m:g} m)",
+            "duration_s": float(dur), "uav": uavs}
+
+
+def write_encounters(out_dir: Path, *, count: int, n_uav: int, seed: int, radius_m: float,
+                     spread_m: float) -> list:
+    """Write ``count`` random encounters as TOML files; return their paths."""
+    if count < 1:
+        raise InputError(f"must be at least 1, got {count}", key="count")
+    rng = np.random.default_rng(seed)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for k in range(count):
+        name = f"random_s{seed}_{k:03d}"
+        data = random_encounter(rng, n_uav=n_uav, name=name, radius_m=radius_m, spread_m=spread_m)
+        parse_scenario(data, name=name)  # what we write must load
+        path = out_dir / f"{name}.toml"
+        path.write_text(dumps(data), encoding="utf-8")
+        paths.append(path)
+    return paths

@@ -1,0 +1,241 @@
+"""The emergency collision-avoidance law (Theorem 2, eqs. 22, 23, 26, 2; Algorithm 1).
+
+Pure functions over numpy arrays, no I/O. Per-UAV arrays have shape
+``(..., n)``; pair arrays ``(..., n, n)`` hold at ``[..., i, j]`` what UAV i
+knows about neighbour j. Leading axes are free, so a batch of encounters is
+evaluated in one call.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import bearing, cpa_time, gamma, heading_vector, non_conflicting, wrap_pi
+from .params import LawParams
+from .variants import BufferCommand, MultiRule, TieRule, TurnRule, Variant
+
+
+@dataclass(frozen=True)
+class LawState:
+    """Memory of the law between control periods.
+
+    Attributes
+    ----------
+    latch : ndarray of bool, shape (..., n, n)
+        ``latch[..., i, j]``: j is a threat of i's current danger episode
+        (set when conflicting inside the entry radius, cleared beyond R_c^o).
+    last_emergency_rps : ndarray of float, rad/s, shape (..., n)
+        Last emergency command, for ``BufferCommand.HOLD``.
+    """
+
+    latch: np.ndarray
+    last_emergency_rps: np.ndarray
+
+    @classmethod
+    def initial(cls, n: int, batch_shape: tuple[int, ...] = ()) -> "LawState":
+        """All UAVs in safe mode."""
+        return cls(np.zeros(batch_shape + (n, n), dtype=bool), np.zeros(batch_shape + (n,)))
+
+    @property
+    def danger(self) -> np.ndarray:
+        """Danger mode per UAV, bool, shape (..., n)."""
+        return self.latch.any(axis=-1)
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What the law commands for one control period.
+
+    Attributes
+    ----------
+    omega_cmd_rps : ndarray, rad/s, shape (..., n)
+        Heading-rate command after saturation (2).
+    omega_raw_rps : ndarray, rad/s, shape (..., n)
+        The same before saturation.
+    danger : ndarray of bool, shape (..., n)
+        Danger mode.
+    n_conflicts : ndarray of int, shape (..., n)
+        Conflicting neighbours m that the command resolves (Algorithm 1).
+    conflict : ndarray of bool, shape (..., n, n)
+        Theorem 1 violated for the pair (within R_d), regardless of range.
+    state : LawState
+        Memory for the next period.
+    """
+
+    omega_cmd_rps: np.ndarray
+    omega_raw_rps: np.ndarray
+    danger: np.ndarray
+    n_conflicts: np.ndarray
+    conflict: np.ndarray
+    state: LawState
+
+
+def relative_states(own_pos_m, own_vel_mps, nb_pos_m, nb_vel_mps):
+    """P_ij and v_ij of eq. (6) from i's own state and what i knows of j.
+
+    Parameters
+    ----------
+    own_pos_m, own_vel_mps : ndarray, m and m/s, shape (..., n, 2)
+    nb_pos_m, nb_vel_mps : ndarray, m and m/s, shape (..., n, n, 2)
+        ``nb_*[..., i, j]``: state of j as known to i.
+
+    Returns
+    -------
+    p_rel_m, v_rel_mps : ndarray, shape (..., n, n, 2)
+    """
+    p_rel = np.asarray(own_pos_m)[..., :, None, :] - np.asarray(nb_pos_m)
+    v_rel = np.asarray(own_vel_mps)[..., :, None, :] - np.asarray(nb_vel_mps)
+    return p_rel, v_rel
+
+
+def turn_direction(p_rel_m, v_rel_mps, own_psi_rad, variant: Variant) -> np.ndarray:
+    """Turn direction rho of eq. (22), +1 = positive heading rate (right turn), shape (..., n, n).
+
+    ``psi_rho = angle(-P_ij) - psi_i`` with ``angle`` the bearing in the same
+    north/east frame as the heading. As printed, rho = +1 on
+    ``[-2pi, -pi) u [0, pi)`` and -1 on ``[-pi, 0) u [pi, 2pi)``, i.e.
+    rho = +1 iff ``psi_rho mod 2 pi`` lies in ``[0, pi)``.
+    """
+    psi_i = np.asarray(own_psi_rad, dtype=float)[..., :, None]
+    psi_rho = bearing(-np.asarray(p_rel_m)) - psi_i
+    printed = np.where(np.mod(psi_rho, 2.0 * np.pi) < np.pi, 1.0, -1.0)
+    rel = wrap_pi(psi_rho)
+    tol = variant.tie_tolerance_rad
+    if variant.turn is TurnRule.PRINTED:
+        rho = printed
+    elif variant.turn is TurnRule.AWAY:
+        rho = -printed
+    else:
+        # d(cos gamma)/d(psi_i) is proportional to (P^ - cos(gamma) v^) . t_i
+        # with t_i the right-turn direction of v_i: turn the side that opens gamma.
+        p = np.asarray(p_rel_m, dtype=float)
+        v = np.asarray(v_rel_mps, dtype=float)
+        pn = np.linalg.norm(p, axis=-1, keepdims=True)
+        vn = np.linalg.norm(v, axis=-1, keepdims=True)
+        ph = p / np.where(pn > 0, pn, 1.0)
+        vh = v / np.where(vn > 0, vn, 1.0)
+        c = np.sum(ph * vh, axis=-1, keepdims=True)
+        t_i = heading_vector(psi_i + np.pi / 2.0)
+        s = np.sum((ph - c * vh) * t_i, axis=-1)
+        degenerate = np.abs(s) < math.sin(tol)
+        fallback = np.where(np.abs(rel) <= np.pi / 2.0, 1.0, -1.0)
+        return np.where(degenerate, fallback, np.where(s > 0, 1.0, -1.0))
+    if variant.tie is TieRule.SNAP:
+        rho = np.where(np.abs(rel) < tol, 1.0, rho)
+        rho = np.where(np.abs(rel) > np.pi - tol, -1.0, rho)
+    return rho
+
+
+def emergency_demand(p_rel_m, v_rel_mps, own_psi_rad, params: LawParams, variant: Variant):
+    """Per-neighbour command of eq. (23) (Theorem 2).
+
+    ``u_ij = rho * omega_max / (pi/4) * (gamma / 2 - pi/4)``.
+
+    Returns
+    -------
+    u_rps : ndarray, rad/s, shape (..., n, n)
+    rho : ndarray, shape (..., n, n), values +-1
+    """
+    rho = turn_direction(p_rel_m, v_rel_mps, own_psi_rad, variant)
+    delta_psi_d = 0.5 * gamma(p_rel_m, v_rel_mps) - math.pi / 4.0
+    return rho * params.k_psi_per_s * delta_psi_d, rho
+
+
+def combine_demands(u_rps, rho, active, variant: Variant) -> np.ndarray:
+    """Multi-UAV rule of eq. (26), shape (..., n).
+
+    rho_i = rho_+ - rho_-; the command is +u_min^+ if rho_i > 0, -u_min^- if
+    rho_i < 0 and 0 on a tie (with ``MultiRule.MAX``: the largest same-side
+    magnitude instead of the smallest). With one conflict it equals eq. (23).
+    """
+    mag = np.abs(u_rps)
+    pos = active & (rho > 0)
+    neg = active & (rho < 0)
+    balance = pos.sum(axis=-1) - neg.sum(axis=-1)
+    if variant.multi is MultiRule.MIN:
+        u_plus = np.where(pos, mag, np.inf).min(axis=-1, initial=np.inf)
+        u_minus = np.where(neg, mag, np.inf).min(axis=-1, initial=np.inf)
+    else:
+        u_plus = np.where(pos, mag, 0.0).max(axis=-1, initial=0.0)
+        u_minus = np.where(neg, mag, 0.0).max(axis=-1, initial=0.0)
+    return np.where(balance > 0, np.where(np.isfinite(u_plus), u_plus, 0.0),
+                    np.where(balance < 0, -np.where(np.isfinite(u_minus), u_minus, 0.0), 0.0))
+
+
+def update_buffer(conflict, distance_m, valid, latch, params: LawParams) -> np.ndarray:
+    """Conflict buffer (section IV-B): enter at R_c^i, leave beyond R_c^o.
+
+    A conflicting neighbour becomes a threat inside R_c^i (inside R_c^o when
+    the UAV is already in danger mode, so a second intruder in the buffer
+    counts too); a threat stays one until it is beyond R_c^o. The UAV is in
+    danger mode while it has a threat.
+
+    Returns
+    -------
+    latch : ndarray of bool, shape (..., n, n)
+    """
+    danger = latch.any(axis=-1, keepdims=True)
+    entry = np.where(danger, params.r_conflict_out_m, params.r_conflict_in_m)
+    return (latch | (conflict & (distance_m <= entry))) & (distance_m <= params.r_conflict_out_m) & valid
+
+
+def decide(own_pos_m, own_vel_mps, own_psi_rad, nb_pos_m, nb_vel_mps, nb_valid,
+           omega_nominal_rps, state: LawState, params: LawParams, variant: Variant) -> Decision:
+    """One control period of Algorithm 1 for every UAV.
+
+    Parameters
+    ----------
+    own_pos_m : ndarray, m, shape (..., n, 2)
+        True position of each UAV, ``[north, east]``.
+    own_vel_mps : ndarray, m/s, shape (..., n, 2)
+        True velocity of each UAV.
+    own_psi_rad : ndarray, rad, shape (..., n)
+        Heading, clockwise from north.
+    nb_pos_m, nb_vel_mps : ndarray, shape (..., n, n, 2)
+        Neighbour states as received by each UAV.
+    nb_valid : ndarray of bool, shape (..., n, n)
+        i has information on j (False on the diagonal and before a first message).
+    omega_nominal_rps : ndarray, rad/s, shape (..., n)
+        Safe-mode (path-following) command.
+    state : LawState
+    params : LawParams
+        Parameters already adjusted by ``variant.effective_params``.
+    variant : Variant
+
+    Returns
+    -------
+    Decision
+    """
+    omega_nominal = np.asarray(omega_nominal_rps, dtype=float)
+    n = omega_nominal.shape[-1]
+    valid = np.asarray(nb_valid, dtype=bool) & ~np.eye(n, dtype=bool)
+    p_rel, v_rel = relative_states(own_pos_m, own_vel_mps, nb_pos_m, nb_vel_mps)
+    dist = np.linalg.norm(p_rel, axis=-1)
+    valid = valid & (dist <= params.r_detect_m)
+    conflict = valid & ~non_conflicting(p_rel, v_rel, params.r_safe_m)
+    if variant.horizon_s is not None:
+        conflict &= cpa_time(p_rel, v_rel) <= variant.horizon_s
+    if not variant.avoidance:
+        raw = omega_nominal
+        zeros = np.zeros(raw.shape, dtype=bool)
+        return Decision(np.clip(raw, -params.omega_max_rps, params.omega_max_rps), raw, zeros,
+                        np.zeros(raw.shape, dtype=int), conflict, state)
+    latch = update_buffer(conflict, dist, valid, state.latch, params)
+    danger = latch.any(axis=-1)
+    active = latch & conflict
+    n_active = active.sum(axis=-1)
+    u, rho = emergency_demand(p_rel, v_rel, own_psi_rad, params, variant)
+    emergency = combine_demands(u, rho, active, variant)
+    if variant.buffer_command is BufferCommand.STRAIGHT:
+        in_buffer = np.zeros_like(omega_nominal)
+    elif variant.buffer_command is BufferCommand.PATH:
+        in_buffer = omega_nominal
+    else:
+        in_buffer = state.last_emergency_rps
+    resolving = danger & (n_active > 0)
+    raw = np.where(resolving, emergency, np.where(danger, in_buffer, omega_nominal))
+    last = np.where(resolving, emergency, state.last_emergency_rps)
+    cmd = np.clip(raw, -params.omega_max_rps, params.omega_max_rps)
+    return Decision(cmd, raw, danger, n_active, conflict, LawState(latch, last))

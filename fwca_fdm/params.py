@@ -1,0 +1,86 @@
+"""Parameters of the law and of the kinematic model (paper, section V)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from .errors import InputError
+
+
+@dataclass(frozen=True)
+class LawParams:
+    """Parameters of the emergency law; defaults are the paper's section V values.
+
+    Attributes
+    ----------
+    speed_mps : float, m/s
+        Cruise speed v (constant in the kinematic model).
+    omega_max_rps : float, rad/s
+        Heading-rate bound of eq. (2).
+    r_safe_m : float, m
+        Safe radius R_s; a collision is a separation below 2 R_s (Definition 1).
+    r_detect_m : float, m
+        Detection / communication radius R_d.
+    r_conflict_in_m : float, m
+        R_c^i: a conflicting neighbour this close switches safe -> danger mode.
+    r_conflict_out_m : float, m
+        R_c^o: danger mode is left once the conflicting neighbours are beyond it.
+    control_period_s : float, s
+        Control period T.
+    """
+
+    speed_mps: float = 19.0
+    omega_max_rps: float = 0.6
+    r_safe_m: float = 15.0
+    r_detect_m: float = 200.0
+    r_conflict_in_m: float = 55.0
+    r_conflict_out_m: float = 60.0
+    control_period_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise InputError(f"must be a number, got {type(value).__name__}", key=f.name)
+            if not math.isfinite(value) or value <= 0.0:
+                raise InputError(f"must be positive and finite, got {value}", key=f.name)
+            object.__setattr__(self, f.name, float(value))
+        if self.r_conflict_in_m >= self.r_conflict_out_m:
+            raise InputError(
+                f"R_c^i ({self.r_conflict_in_m} m) must be smaller than "
+                f"r_conflict_out_m ({self.r_conflict_out_m} m)", key="r_conflict_in_m")
+        if self.r_conflict_in_m <= 2.0 * self.r_safe_m:
+            raise InputError(
+                f"R_c^i ({self.r_conflict_in_m} m) must exceed 2 R_s ({2 * self.r_safe_m} m)",
+                key="r_conflict_in_m")
+        if self.r_detect_m < self.r_conflict_out_m:
+            raise InputError(
+                f"R_d ({self.r_detect_m} m) must be at least R_c^o ({self.r_conflict_out_m} m)",
+                key="r_detect_m")
+
+    @property
+    def k_psi_per_s(self) -> float:
+        """Gain k_psi = omega_max / (pi/4) of Theorem 2, 1/s."""
+        return self.omega_max_rps / (math.pi / 4.0)
+
+    @property
+    def turn_radius_m(self) -> float:
+        """Minimum turn radius v / omega_max, m."""
+        return self.speed_mps / self.omega_max_rps
+
+
+def r_conflict_bound_m(params: LawParams) -> float:
+    """Lower bound on R_c from eq. (21), exactly as printed.
+
+    R_c >= (pi/4) / omega_max * |v_i| + 2 R_s  (54.87 m for the paper's numbers).
+    """
+    return (math.pi / 4.0) / params.omega_max_rps * params.speed_mps + 2.0 * params.r_safe_m
+
+
+def r_conflict_closing_bound_m(params: LawParams) -> float:
+    """R_c sized from eq. (25), where both aircraft close during the manoeuvre.
+
+    (25) subtracts d_tau^i + d_tau^j = 2 v (pi/4) / omega_max from R_c, so
+    R_c >= 2 (pi/4) / omega_max * v + 2 R_s (79.74 m for the paper's numbers).
+    """
+    return 2.0 * (math.pi / 4.0) / params.omega_max_rps * params.speed_mps + 2.0 * params.r_safe_m

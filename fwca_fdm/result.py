@@ -1,0 +1,134 @@
+"""Result of one run: plain arrays, with export. Metrics live in :mod:`metrics`."""
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .outcome import Outcome
+from .params import LawParams
+
+
+@dataclass
+class RunResult:
+    """Everything one run logged.
+
+    Attributes
+    ----------
+    scenario, model, variant : str
+    ids : list of str, length n
+    params : LawParams
+        Parameters flown (after the variant's adjustments).
+    r_c_bound_m : float, m
+        Eq. (21) for these parameters.
+    paths : list of ndarray, m, shape (k_i, 2)
+        Reference waypoints.
+    t_s : ndarray, s, shape (M,)
+        Fine log times (control period / n_sub).
+    pos_m : ndarray, m, shape (M, n, 2)
+    psi_rad : ndarray, rad, shape (M, n)
+    t_ctrl_s : ndarray, s, shape (K,)
+        Start of each control period.
+    omega_cmd_rps, omega_raw_rps, omega_nominal_rps : ndarray, rad/s, shape (K, n)
+        Saturated command, command before saturation, safe-mode command.
+    danger : ndarray of bool, shape (K, n)
+    n_conflicts : ndarray of int, shape (K, n)
+    extras : dict of str -> ndarray, shape (K + 1, n)
+        Backend channels at the control instants, t = 0 first (FDM only).
+    references : dict of str -> ndarray, shape (n,)
+        Altitude and speed references.
+    completed : bool
+        The whole duration was flown.
+    failure : Outcome or None
+        Why the run stopped early.
+    failure_reason : str
+    """
+
+    scenario: str
+    model: str
+    variant: str
+    ids: list
+    params: LawParams
+    r_c_bound_m: float
+    paths: list
+    t_s: np.ndarray
+    pos_m: np.ndarray
+    psi_rad: np.ndarray
+    t_ctrl_s: np.ndarray
+    omega_cmd_rps: np.ndarray
+    omega_raw_rps: np.ndarray
+    omega_nominal_rps: np.ndarray
+    danger: np.ndarray
+    n_conflicts: np.ndarray
+    extras: dict = field(default_factory=dict)
+    references: dict = field(default_factory=dict)
+    completed: bool = True
+    failure: Outcome | None = None
+    failure_reason: str = ""
+
+    @property
+    def n(self) -> int:
+        """Number of UAVs."""
+        return len(self.ids)
+
+    @property
+    def t_extras_s(self) -> np.ndarray:
+        """Times of the :attr:`extras` samples, s, shape (K + 1,)."""
+        return self.params.control_period_s * np.arange(len(self.t_ctrl_s) + 1)
+
+    def separations_m(self) -> np.ndarray:
+        """Pairwise separations on the fine log, m, shape (M, n, n)."""
+        d = self.pos_m[:, :, None, :] - self.pos_m[:, None, :, :]
+        return np.linalg.norm(d, axis=-1)
+
+    def to_npz(self, path: Path) -> None:
+        """Write every array to one ``.npz`` file."""
+        arrays = {"t_s": self.t_s, "pos_m": self.pos_m, "psi_rad": self.psi_rad,
+                  "t_ctrl_s": self.t_ctrl_s, "omega_cmd_rps": self.omega_cmd_rps,
+                  "omega_raw_rps": self.omega_raw_rps, "omega_nominal_rps": self.omega_nominal_rps,
+                  "danger": self.danger, "n_conflicts": self.n_conflicts,
+                  "ids": np.array(self.ids)}
+        arrays.update({f"extra_{k}": v for k, v in self.extras.items()})
+        np.savez_compressed(path, **arrays)
+
+    def to_csv(self, directory: Path) -> list:
+        """Write ``trajectory.csv`` (fine log) and ``control.csv`` (control rate).
+
+        Returns
+        -------
+        paths : list of pathlib.Path
+        """
+        directory = Path(directory)
+        traj = directory / "trajectory.csv"
+        with traj.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["t_s"] + [f"{u}_{c}" for u in self.ids for c in ("north_m", "east_m", "psi_rad")])
+            for k in range(len(self.t_s)):
+                row = [f"{self.t_s[k]:.4f}"]
+                for i in range(self.n):
+                    row += [f"{self.pos_m[k, i, 0]:.4f}", f"{self.pos_m[k, i, 1]:.4f}",
+                            f"{self.psi_rad[k, i]:.6f}"]
+                w.writerow(row)
+        ctrl = directory / "control.csv"
+        chans = ["omega_cmd_rps", "omega_raw_rps", "omega_nominal_rps", "danger", "n_conflicts"]
+        extra = sorted(self.extras)
+        with ctrl.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["t_s"] + [f"{u}_{c}" for u in self.ids for c in chans + extra])
+            for k in range(len(self.t_ctrl_s)):
+                row = [f"{self.t_ctrl_s[k]:.4f}"]
+                for i in range(self.n):
+                    row += [f"{self.omega_cmd_rps[k, i]:.6f}", f"{self.omega_raw_rps[k, i]:.6f}",
+                            f"{self.omega_nominal_rps[k, i]:.6f}", str(int(self.danger[k, i])),
+                            str(int(self.n_conflicts[k, i]))]
+                    row += [f"{self.extras[c][k, i]:.6f}" for c in extra]
+                w.writerow(row)
+        return [traj, ctrl]
+
+
+def write_json(obj: dict, path: Path) -> None:
+    """Deterministic JSON (sorted keys, fixed float repr)."""
+    Path(path).write_text(json.dumps(obj, indent=2, sort_keys=True) + "\n", encoding="utf-8")

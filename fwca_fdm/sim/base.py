@@ -1,0 +1,245 @@
+"""The public simulator: time, broadcast, guidance, law, logging and status.
+
+Backends implement only their own physics step (:meth:`Backend._step_impl`),
+in the manner of scipy's ``OdeSolver.step`` / ``_step_impl`` split.
+"""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..comms import Broadcast
+from ..guidance import PathSet, advance_segments, l1_command
+from ..law import LawState, decide
+from ..outcome import Outcome
+from ..params import r_conflict_bound_m
+from ..result import RunResult
+from ..scenario import Scenario
+from ..variants import Variant
+
+
+@dataclass(frozen=True)
+class FlightState:
+    """True state of all UAVs at one instant.
+
+    Attributes
+    ----------
+    pos_m : ndarray, m, shape (n, 2)
+        ``[north, east]``.
+    vel_mps : ndarray, m/s, shape (n, 2)
+        Ground velocity ``[north, east]``.
+    psi_rad : ndarray, rad, shape (n,)
+        Heading, clockwise from north.
+    """
+
+    pos_m: np.ndarray
+    vel_mps: np.ndarray
+    psi_rad: np.ndarray
+
+
+@dataclass(frozen=True)
+class StepLog:
+    """What one control period produced.
+
+    Attributes
+    ----------
+    state : FlightState
+        State at the end of the period.
+    sub_pos_m : ndarray, m, shape (n_sub, n, 2)
+        Positions at ``t + (1..n_sub) T / n_sub`` (the last equals ``state.pos_m``).
+    sub_psi_rad : ndarray, rad, shape (n_sub, n)
+        Headings at the same instants.
+    extras : dict of str -> ndarray, shape (n,)
+        Backend-specific channels at the end of the period (FDM: altitude, bank...).
+    """
+
+    state: FlightState
+    sub_pos_m: np.ndarray
+    sub_psi_rad: np.ndarray
+    extras: dict = field(default_factory=dict)
+
+
+class Backend(ABC):
+    """A physics model of n UAVs flying heading-rate commands."""
+
+    #: model name used in results (``"kinematic"``, ``"fdm"``)
+    name: str = ""
+
+    @abstractmethod
+    def state(self) -> FlightState:
+        """Current true state."""
+
+    def step(self, omega_cmd_rps: np.ndarray, period_s: float, n_sub: int) -> StepLog:
+        """Fly one control period with a constant command.
+
+        Parameters
+        ----------
+        omega_cmd_rps : ndarray, rad/s, shape (n,)
+            Commanded heading rate, already saturated.
+        period_s : float, s
+        n_sub : int
+            Logging sub-samples in the period.
+        """
+        return self._step_impl(np.asarray(omega_cmd_rps, dtype=float), float(period_s), int(n_sub))
+
+    @abstractmethod
+    def _step_impl(self, omega_cmd_rps: np.ndarray, period_s: float, n_sub: int) -> StepLog:
+        """Backend-specific physics step."""
+
+    def health(self) -> tuple:
+        """``(Outcome, reason)`` if the model failed, else ``(None, "")``."""
+        return None, ""
+
+    def extra_channels(self) -> tuple:
+        """Names of the channels this backend logs in :attr:`StepLog.extras`."""
+        return ()
+
+    def initial_extras(self) -> dict:
+        """Extras at t = 0 (same keys as :meth:`extra_channels`)."""
+        return {}
+
+
+class Simulator:
+    """Runs one scenario with one backend and one variant of the law.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    backend : Backend
+    variant : Variant
+    log_rate_hz : float, Hz
+        Position logging rate (sub-samples of the control period), so a
+        separation minimum between control samples is not missed.
+    """
+
+    def __init__(self, scenario: Scenario, backend: Backend, variant: Variant, *, log_rate_hz: float = 100.0):
+        self.scenario = scenario
+        self.backend = backend
+        self.variant = variant
+        self.params = variant.effective_params(scenario.params)
+        period = self.params.control_period_s
+        self.n_sub = max(1, int(round(period * log_rate_hz)))
+        self.n_periods = int(round(scenario.duration_s / period))
+        self.paths = PathSet.from_lists([u.path_m for u in scenario.uavs])
+        self.comms = Broadcast(scenario.n, scenario.comms, period, np.random.default_rng(scenario.seed))
+        self.law_state = LawState.initial(scenario.n)
+        self.seg_idx = np.zeros(scenario.n, dtype=int)
+        self.k = 0
+        self.outcome: Outcome | None = None
+        self.reason = ""
+        st = backend.state()
+        self._t = [0.0]
+        self._pos = [st.pos_m[None]]
+        self._psi = [st.psi_rad[None]]
+        self._ctrl: dict = {k: [] for k in ("omega_cmd", "omega_raw", "omega_nominal", "danger", "n_conflicts")}
+        self._extras: dict = {k: [v] for k, v in backend.initial_extras().items()}
+
+    @property
+    def t_s(self) -> float:
+        """Current time, s."""
+        return self.k * self.params.control_period_s
+
+    @property
+    def done(self) -> bool:
+        """True once the duration is flown or the model failed."""
+        return self.k >= self.n_periods or (self.outcome is not None and self.outcome.failed)
+
+    def step(self) -> None:
+        """Advance one control period."""
+        period = self.params.control_period_s
+        st = self.backend.state()
+        nb_pos, nb_vel, nb_valid = self.comms.exchange(self.t_s, st.pos_m, st.vel_mps)
+        self.seg_idx = advance_segments(st.pos_m, self.seg_idx, self.paths)
+        omega_nom = l1_command(st.pos_m, st.vel_mps, self.seg_idx, self.paths,
+                               self.scenario.guidance.l1_m, self.params.omega_max_rps)
+        dec = decide(st.pos_m, st.vel_mps, st.psi_rad, nb_pos, nb_vel, nb_valid, omega_nom,
+                     self.law_state, self.params, self.variant)
+        self.law_state = dec.state
+        log = self.backend.step(dec.omega_cmd_rps, period, self.n_sub)
+        t0 = self.t_s
+        self.k += 1
+        self._t.extend(t0 + period * np.arange(1, self.n_sub + 1) / self.n_sub)
+        self._pos.append(log.sub_pos_m)
+        self._psi.append(log.sub_psi_rad)
+        for key, val in (("omega_cmd", dec.omega_cmd_rps), ("omega_raw", dec.omega_raw_rps),
+                         ("omega_nominal", omega_nom), ("danger", dec.danger),
+                         ("n_conflicts", dec.n_conflicts)):
+            self._ctrl[key].append(np.asarray(val))
+        for key, val in log.extras.items():
+            self._extras.setdefault(key, []).append(np.asarray(val))
+        failed, reason = self.backend.health()
+        if failed is not None:
+            self.outcome, self.reason = failed, reason
+
+    def run(self, progress: Callable[[int, int], None] | None = None) -> RunResult:
+        """Fly the whole scenario and return the result.
+
+        Parameters
+        ----------
+        progress : callable(done, total) or None
+            Called after every control period.
+        """
+        while not self.done:
+            self.step()
+            if progress is not None:
+                progress(self.k, self.n_periods)
+        return self.result()
+
+    def result(self) -> RunResult:
+        """Result of what has been flown so far."""
+        n = self.scenario.n
+        period = self.params.control_period_s
+        ctrl = {k: (np.stack(v) if v else np.zeros((0, n))) for k, v in self._ctrl.items()}
+        res = RunResult(
+            scenario=self.scenario.name,
+            model=self.backend.name,
+            variant=self.variant.name,
+            ids=list(self.scenario.ids),
+            params=self.params,
+            r_c_bound_m=r_conflict_bound_m(self.params),
+            paths=[np.asarray(u.path_m) for u in self.scenario.uavs],
+            t_s=np.asarray(self._t),
+            pos_m=np.concatenate(self._pos, axis=0),
+            psi_rad=np.concatenate(self._psi, axis=0),
+            t_ctrl_s=period * np.arange(len(ctrl["omega_cmd"])),
+            omega_cmd_rps=ctrl["omega_cmd"],
+            omega_raw_rps=ctrl["omega_raw"],
+            omega_nominal_rps=ctrl["omega_nominal"],
+            danger=ctrl["danger"].astype(bool),
+            n_conflicts=ctrl["n_conflicts"].astype(int),
+            extras={k: np.stack(v) for k, v in self._extras.items()},
+            references={"altitude_m": np.array([u.altitude_m for u in self.scenario.uavs]),
+                        "speed_mps": self.scenario.speeds_mps()},
+            completed=self.k >= self.n_periods,
+            failure=self.outcome if (self.outcome is not None and self.outcome.failed) else None,
+            failure_reason=self.reason,
+        )
+        return res
+
+
+def make_backend(model: str, scenario: Scenario, variant: Variant) -> Backend:
+    """Backend by model name (``"kinematic"`` or ``"fdm"``)."""
+    params = variant.effective_params(scenario.params)
+    if model == "kinematic":
+        from .kinematic import KinematicBackend
+        return KinematicBackend(scenario.positions_m(), scenario.headings_rad(), scenario.speeds_mps())
+    if model == "fdm":
+        from .fdm import FdmBackend
+        return FdmBackend(scenario, params)
+    from ..errors import InputError
+    raise InputError(f"unknown model {model!r} (known: kinematic, fdm)", key="model")
+
+
+def run_scenario(scenario: Scenario, model: str, variant: Variant, *, progress=None,
+                 log_rate_hz: float = 100.0) -> RunResult:
+    """Build the backend, fly the scenario, return the result."""
+    backend = make_backend(model, scenario, variant)
+    try:
+        return Simulator(scenario, backend, variant, log_rate_hz=log_rate_hz).run(progress)
+    finally:
+        close = getattr(backend, "close", None)
+        if close is not None:
+            close()
