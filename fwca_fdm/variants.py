@@ -121,10 +121,9 @@ VARIANTS: dict[str, Variant] = {
                 summary="(f) a conflict needs its closest approach within 10 s (Definition 2 has no horizon)",
                 departs_from="Definition 2 / Theorem 1 (unbounded Delta t)"),
         replace(_PAPER, name="combined", turn=TurnRule.GEOMETRIC, tie=TieRule.SNAP,
-                conflict_radius=ConflictRadius.CLOSING, buffer_command=BufferCommand.PATH,
-                multi=MultiRule.MAX,
-                summary="rho_geometric + rc_closing + buffer_path + multi_max",
-                departs_from="eqs. (21)/(22)/(26), Algorithm 1"),
+                conflict_radius=ConflictRadius.CLOSING, multi=MultiRule.MAX,
+                summary="rho_geometric + tie_snap + rc_closing + multi_max (buffer as printed)",
+                departs_from="eqs. (21)/(22)/(26)"),
     )
 }
 

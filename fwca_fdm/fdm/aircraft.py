@@ -332,6 +332,8 @@ class GeodeticFrame:
 # configuration
 # ---------------------------------------------------------------------------
 
+# Tuned on the nonlinear step/reversal at 45 m/s, 300 m (c172p's rudder and
+# yaw-rate signs are opposite to fwca_uav's, hence the negative yaw gains).
 _C172P_GAINS = AutopilotGains(
     phi_max_rad=math.radians(45.0),
     turn_ki_rad_per_rad=0.5,
@@ -339,20 +341,20 @@ _C172P_GAINS = AutopilotGains(
     turn_int_gate_rad=0.1,
     roll_kphi_per_rad=1.5,
     roll_kp_per_rps=0.3,
-    alt_kp_rad_per_m=0.01,
+    alt_kp_rad_per_m=0.03,
     alt_ki_rad_per_m_s=0.001,
     alt_kd_rad_per_mps=0.03,
     theta_max_rad=math.radians(15.0),
     alt_int_max_rad=0.15,
     pitch_kth_per_rad=2.0,
     pitch_kq_per_rps=0.5,
-    pitch_kff_norm=0.0,
+    pitch_kff_norm=0.4,
     speed_kp_per_mps=0.1,
     speed_ki_per_m=0.02,
     speed_kff_norm=0.0,
-    yaw_kbeta_per_rad=0.0,
+    yaw_kbeta_per_rad=-4.0,
     yaw_kibeta_per_rad_s=0.0,
-    yaw_kr_per_rps=0.0,
+    yaw_kr_per_rps=-1.0,
     yaw_kari_norm=0.0,
 )
 

@@ -1,0 +1,115 @@
+"""Stepping-cost benchmarks for the JSBSim backend.
+
+``bench_bare`` steps a copy of the model with the ``<system file=
+"fwca_autopilot"/>`` line removed (true bare airframe: a disabled system
+would still evaluate all its components).  ``bench_autopilot`` steps the
+normal model with the autopilot enabled, writing one heading-rate command
+every 12 steps through a cached property node, in a bare Python loop.
+Both start from the same level trim.  Timing uses ``time.perf_counter``.
+"""
+from __future__ import annotations
+
+import time
+
+from fwca_fdm import jsbsim_props as P
+from fwca_fdm.fdm.aircraft import (
+    _model_root,
+    apply_gains,
+    arm_autopilot,
+    load_aircraft_config,
+    make_model_copy,
+    new_fdm,
+    trim_level,
+)
+
+_STEPS_PER_COMMAND = 12
+
+
+def _trimmed(config, *, with_autopilot: bool):
+    root = None
+    if not with_autopilot:
+        root = make_model_copy(_model_root(config), config.model, with_autopilot=False)
+    fdm = new_fdm(config, 120.0, root=root)
+    trim_level(fdm, config, lat_deg=47.0, lon_deg=8.0, h_m=config.cruise_altitude_m, heading_rad=0.0,
+               speed_mps=config.cruise_speed_mps)
+    return fdm
+
+
+def bench_bare(aircraft: str, n_steps: int) -> float:
+    """Steps/s of the airframe alone (model copy without the autopilot system).
+
+    Parameters
+    ----------
+    aircraft : str
+    n_steps : int
+
+    Returns
+    -------
+    steps_per_s : float
+    """
+    fdm = _trimmed(load_aircraft_config(aircraft), with_autopilot=False)
+    run = fdm.run
+    t0 = time.perf_counter()
+    for _ in range(n_steps):
+        run()
+    return n_steps / (time.perf_counter() - t0)
+
+
+def bench_autopilot(aircraft: str, n_steps: int) -> float:
+    """Steps/s with the in-FDM autopilot, one command written every 12 steps.
+
+    Parameters
+    ----------
+    aircraft : str
+    n_steps : int
+
+    Returns
+    -------
+    steps_per_s : float
+    """
+    config = load_aircraft_config(aircraft)
+    fdm = _trimmed(config, with_autopilot=True)
+    apply_gains(fdm, config.gains)
+    arm_autopilot(fdm, altitude_ref_m=fdm[P.POS_H_SL_M], speed_ref_mps=config.cruise_speed_mps)
+    set_cmd = fdm.get_property_manager().get_node(P.AP_PSI_DOT_CMD_RPS).set_double_value
+    run = fdm.run
+    w = config.omega_max_rps
+    n_cmd = max(1, n_steps // _STEPS_PER_COMMAND)
+    t0 = time.perf_counter()
+    for k in range(n_cmd):
+        # Square wave of turn reversals every 5 s keeps the loops busy.
+        set_cmd(w if (k // 50) % 2 == 0 else -w)
+        for _ in range(_STEPS_PER_COMMAND):
+            run()
+    return n_cmd * _STEPS_PER_COMMAND / (time.perf_counter() - t0)
+
+
+def bench_harness(aircraft: str, n_steps: int) -> float:
+    """Steps/s through :class:`JSBSimAircraft` (command, run_steps(12), state())."""
+    from fwca_fdm.fdm.aircraft import GeodeticFrame, JSBSimAircraft
+
+    config = load_aircraft_config(aircraft)
+    ac = JSBSimAircraft(config, GeodeticFrame(), north_m=0.0, east_m=0.0, altitude_m=config.cruise_altitude_m,
+                        heading_rad=0.0, speed_mps=config.cruise_speed_mps)
+    w = config.omega_max_rps
+    h = config.cruise_altitude_m
+    v = config.cruise_speed_mps
+    n_cmd = max(1, n_steps // _STEPS_PER_COMMAND)
+    t0 = time.perf_counter()
+    for k in range(n_cmd):
+        ac.command(w if (k // 50) % 2 == 0 else -w, h, v)
+        ac.run_steps(_STEPS_PER_COMMAND)
+        ac.state()
+    return n_cmd * _STEPS_PER_COMMAND / (time.perf_counter() - t0)
+
+
+if __name__ == "__main__":  # pragma: no cover - manual benchmark
+    import sys
+
+    name = sys.argv[1] if len(sys.argv) > 1 else "fwca_uav"
+    n = int(sys.argv[2]) if len(sys.argv) > 2 else 240_000
+    b = bench_bare(name, n)
+    a = bench_autopilot(name, n)
+    c = bench_harness(name, n)
+    print(f"{name}: bare {b:,.0f} steps/s, autopilot {a:,.0f} steps/s, harness {c:,.0f} steps/s, "
+          f"harness/autopilot {c / a:.3f}, autopilot/bare {a / b:.3f}")

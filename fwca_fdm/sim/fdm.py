@@ -1,0 +1,142 @@
+"""JSBSim 6-DOF backend: one ``FGFDMExec`` per UAV under the in-FDM autopilot.
+
+Per control period each aircraft gets its heading-rate command (and its
+altitude and airspeed references), runs ``T * rate`` FDM steps and is read
+once. Fine-log positions between the two reads come from cubic Hermite
+interpolation on position and ground velocity (error well below a
+centimetre over 0.1 s at 0.6 rad/s), which keeps the hot loop to
+``FGFDMExec.run`` alone.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import InputError
+from ..fdm.aircraft import (AircraftError, GeodeticFrame, JSBSimAircraft, Turbulence,
+                            load_aircraft_config)
+from ..outcome import Outcome
+from ..params import LawParams
+from ..scenario import Scenario
+from .base import Backend, FlightState, StepLog
+
+_EXTRAS = ("altitude_m", "airspeed_mps", "phi_rad", "psi_dot_rps", "alpha_rad", "load_factor",
+           "stall_margin_deg")
+
+
+def _seed(scenario_seed: int, index: int) -> int:
+    """Turbulence seed of aircraft ``index``: distinct per aircraft, never 0 or 1 (same sequence)."""
+    return 2 + 1000 * scenario_seed + index
+
+
+class FdmBackend(Backend):
+    """n JSBSim aircraft in one shared local tangent plane.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    params : LawParams
+        Parameters flown (control period).
+
+    Raises
+    ------
+    InputError
+        Unknown aircraft, a model that will not load or trim, or an FDM rate
+        that is not a whole multiple of the control rate.
+    """
+
+    name = "fdm"
+
+    def __init__(self, scenario: Scenario, params: LawParams):
+        cfg = scenario.fdm
+        steps = params.control_period_s * cfg.rate_hz
+        if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
+            raise InputError(f"{cfg.rate_hz:g} Hz is not a whole multiple of the control rate "
+                             f"1/{params.control_period_s:g} s", key="fdm.rate_hz", file=scenario.source or None)
+        self.steps_per_period = int(round(steps))
+        self.frame = GeodeticFrame(cfg.origin_lat_deg, cfg.origin_lon_deg, 0.0)
+        turb = None
+        if cfg.turbulence is not None:
+            turb = Turbulence(cfg.turbulence.kind, cfg.turbulence.windspeed_20ft_mps, cfg.turbulence.severity)
+        self.alt_ref_m = np.array([u.altitude_m for u in scenario.uavs])
+        self.speed_ref_mps = scenario.speeds_mps()
+        self.alt_loss_limit_m = cfg.altitude_loss_limit_m
+        self.aircraft = []
+        self._stall_deg = []
+        for i, u in enumerate(scenario.uavs):
+            key = f"uav[{i}].aircraft" if u.aircraft else "fdm.aircraft"
+            try:
+                config = load_aircraft_config(u.aircraft or cfg.aircraft)
+                ac = JSBSimAircraft(config, self.frame, north_m=u.position_m[0], east_m=u.position_m[1],
+                                    altitude_m=u.altitude_m, heading_rad=u.heading_rad, speed_mps=u.speed_mps,
+                                    fdm_rate_hz=cfg.rate_hz, wind_ned_mps=cfg.wind_ned_mps, turbulence=turb,
+                                    seed=_seed(scenario.seed, i))
+            except AircraftError as exc:
+                raise InputError(str(exc), key=key, file=scenario.source or None) from None
+            self.aircraft.append(ac)
+            self._stall_deg.append(config.alpha_stall_deg)
+        self._stall_deg = np.array(self._stall_deg)
+        self._read()
+
+    def _read(self) -> None:
+        states = [ac.state() for ac in self.aircraft]
+        self._pos = np.array([[s.north_m, s.east_m] for s in states])
+        self._vel = np.array([[s.v_north_mps, s.v_east_mps] for s in states])
+        self._psi = np.array([s.psi_rad for s in states])
+        self._extras = {
+            "altitude_m": np.array([s.altitude_m for s in states]),
+            "airspeed_mps": np.array([s.airspeed_mps for s in states]),
+            "phi_rad": np.array([s.phi_rad for s in states]),
+            "psi_dot_rps": np.array([s.psi_dot_rps for s in states]),
+            "alpha_rad": np.array([s.alpha_rad for s in states]),
+            "load_factor": np.array([s.load_factor for s in states]),
+        }
+        self._extras["stall_margin_deg"] = self._stall_deg - np.degrees(self._extras["alpha_rad"])
+
+    def state(self) -> FlightState:
+        return FlightState(self._pos.copy(), self._vel.copy(), np.mod(self._psi, 2.0 * np.pi))
+
+    def extra_channels(self) -> tuple:
+        return _EXTRAS
+
+    def initial_extras(self) -> dict:
+        return {k: v.copy() for k, v in self._extras.items()}
+
+    def _step_impl(self, omega_cmd_rps, period_s, n_sub) -> StepLog:
+        p0, v0, psi0 = self._pos, self._vel, self._psi
+        k = self.steps_per_period
+        for i, ac in enumerate(self.aircraft):
+            ac.command(float(omega_cmd_rps[i]), float(self.alt_ref_m[i]), float(self.speed_ref_mps[i]))
+            ac.run_steps(k)
+        self._read()
+        p1, v1 = self._pos, self._vel
+        s = (np.arange(1, n_sub + 1) / n_sub)[:, None, None]
+        h00 = 2 * s**3 - 3 * s**2 + 1
+        h10 = s**3 - 2 * s**2 + s
+        h01 = -2 * s**3 + 3 * s**2
+        h11 = s**3 - s**2
+        sub_pos = h00 * p0 + h10 * period_s * v0 + h01 * p1 + h11 * period_s * v1
+        dpsi = (self._psi - psi0 + np.pi) % (2.0 * np.pi) - np.pi
+        sub_psi = np.mod(psi0 + s[..., 0] * dpsi, 2.0 * np.pi)
+        sub_pos[-1] = p1
+        return StepLog(self.state(), sub_pos, sub_psi, {k_: v.copy() for k_, v in self._extras.items()})
+
+    def health(self) -> tuple:
+        values = np.concatenate([self._pos.ravel(), self._vel.ravel(), self._psi,
+                                 *[v for v in self._extras.values()]])
+        if not np.all(np.isfinite(values)):
+            bad = [i for i in range(len(self.aircraft))
+                   if not (np.all(np.isfinite(self._pos[i])) and math.isfinite(self._extras["alpha_rad"][i]))]
+            return Outcome.FDM_DIVERGED, f"NaN in the FDM state of UAV #{bad[0] if bad else '?'}"
+        stalled = np.nonzero(self._extras["stall_margin_deg"] < 0.0)[0]
+        if stalled.size:
+            i = int(stalled[0])
+            return Outcome.FDM_STALL, (f"UAV #{i} alpha {math.degrees(self._extras['alpha_rad'][i]):.1f} deg "
+                                       f"above stall {self._stall_deg[i]:.1f} deg")
+        loss = self.alt_ref_m - self._extras["altitude_m"]
+        lost = np.nonzero(loss > self.alt_loss_limit_m)[0]
+        if lost.size:
+            i = int(lost[0])
+            return Outcome.FDM_ALTITUDE_LOSS, f"UAV #{i} {loss[i]:.1f} m below its reference altitude"
+        return None, ""

@@ -1,0 +1,34 @@
+"""Autopilot design report: files, margins, determinism."""
+from __future__ import annotations
+
+import json
+
+from fwca_fdm.fdm.autopilot_design import write_autopilot_report
+
+
+def test_report_files_and_margins(tmp_path):
+    rep = write_autopilot_report("fwca_uav", tmp_path)
+    for f in ("autopilot.md", "autopilot.json", "linear_steps.png", "nonlinear_step_reversal.png"):
+        assert (tmp_path / f).is_file() and (tmp_path / f).stat().st_size > 0
+    data = json.loads((tmp_path / "autopilot.json").read_text())
+    assert data == rep
+    loops = {m["loop"]: m for m in data["loops"]}
+    assert set(loops) == {"roll", "pitch", "altitude", "airspeed"}
+    for m in loops.values():
+        assert m["gain_margin_db"] > 0.0, m
+        assert m["phase_margin_deg"] > 30.0, m
+        assert m["gain_margin_servo_db"] > 0.0, m
+        assert m["phase_margin_servo_deg"] > 30.0, m
+        assert m["bandwidth_rps"] > 0.0
+    assert data["closed_loop_max_real_pole"] < 0.0
+    assert data["step"]["rise_90_s"] < 1.0
+    assert data["stall_margin_deg"] > 3.0
+    md = (tmp_path / "autopilot.md").read_text()
+    assert "| roll |" in md and "reversal" in md
+
+
+def test_report_deterministic(tmp_path):
+    a = write_autopilot_report("fwca_uav", tmp_path / "a")
+    b = write_autopilot_report("fwca_uav", tmp_path / "b")
+    assert a == b
+    assert (tmp_path / "a" / "autopilot.json").read_bytes() == (tmp_path / "b" / "autopilot.json").read_bytes()
