@@ -73,6 +73,43 @@ def cmd_generate(args) -> int:
     return 0
 
 
+def cmd_autopilot(args) -> int:
+    from .fdm.aircraft import AircraftError
+    from .fdm.autopilot_design import write_autopilot_report
+
+    out = Path(args.out)
+    try:
+        rep = write_autopilot_report(args.aircraft, out)
+    except AircraftError as exc:
+        raise InputError(str(exc), key="aircraft") from None
+    print(f"autopilot report for {args.aircraft} written to {out}/")
+    if isinstance(rep, dict):
+        print(json.dumps(rep, sort_keys=True)[:2000] if args.json else "")
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from .bench import run_bench
+
+    bar = _progress_bar(args.rounds, "bench rounds", sys.stderr.isatty())
+    try:
+        res = run_bench(aircraft=args.aircraft, rounds=args.rounds, n_steps=args.steps,
+                        progress=lambda k, n: bar.update(1))
+    finally:
+        bar.close()
+    if args.json:
+        print(json.dumps(res, sort_keys=True))
+        return 0
+    m = res["median"]
+    print(f"FDM stepping, {res['aircraft']}, median of {res['rounds']} interleaved rounds ({res['unit']}):")
+    print(f"  (a) bare model             {m['a_bare']:>10,}")
+    print(f"  (b) model + autopilot      {m['b_autopilot']:>10,}")
+    print(f"  (c) whole harness ({res['scenario']}) {m['c_harness']:>10,}")
+    print(f"  (c)/(a) = {res['ratio_c_over_a']:.3f} (goal >= 0.65)   (c)/(b) = {res['ratio_c_over_b']:.3f} "
+          f"(goal >= 0.9)   (b)/(a) = {res['ratio_b_over_a']:.3f}")
+    return 0
+
+
 def _add_parsers(sub) -> None:
     from .variants import VARIANTS
 
@@ -96,6 +133,19 @@ def _add_parsers(sub) -> None:
     p.add_argument("--radius-m", type=float, default=500.0)
     p.add_argument("--spread-m", type=float, default=40.0)
     p.set_defaults(func=cmd_generate)
+
+    p = sub.add_parser("autopilot", help="design check of the FDM autopilot -> reports/autopilot")
+    p.add_argument("--aircraft", default="fwca_uav")
+    p.add_argument("--out", default="reports/autopilot")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_autopilot)
+
+    p = sub.add_parser("bench", help="FDM speed: bare model, autopilot, whole harness")
+    p.add_argument("--aircraft", default="fwca_uav")
+    p.add_argument("--rounds", type=int, default=5)
+    p.add_argument("--steps", type=int, default=120_000, help="FDM steps per (a)/(b) sample")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_bench)
 
     try:
         from . import cli_more

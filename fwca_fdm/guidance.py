@@ -12,6 +12,7 @@ operation; the last segment is extended beyond the final waypoint.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -48,7 +49,7 @@ class PathSet:
         return self.n_points - 1
 
     def segments(self):
-        """Segment starts, unit directions and lengths.
+        """Segment starts, unit directions and lengths (computed once per path set).
 
         Returns
         -------
@@ -56,6 +57,10 @@ class PathSet:
         direction : ndarray, shape (n, k-1, 2)
         length : ndarray, m, shape (n, k-1)
         """
+        return self._segments
+
+    @cached_property
+    def _segments(self):
         start = self.points_m[:, :-1]
         delta = self.points_m[:, 1:] - start
         length = np.linalg.norm(delta, axis=-1)

@@ -21,7 +21,7 @@ import shutil
 import sys
 import tempfile
 import tomllib
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -604,6 +604,9 @@ def arm_autopilot(fdm, *, altitude_ref_m: float, speed_ref_mps: float, psi_dot_c
     fdm[P.AP_ENABLE] = 1.0
 
 
+_STATE_FIELDS = tuple(f.name for f in fields(AircraftState))
+_new = object.__new__
+
 _STATE_PROPS = (
     P.POS_LAT_GEOD_RAD, P.POS_LONG_GC_RAD, P.POS_GEOD_ALT_FT, P.ATT_PSI_RAD,
     P.VEL_V_NORTH_FPS, P.VEL_V_EAST_FPS, P.VEL_V_DOWN_FPS, P.VEL_VT_FPS, P.VEL_VG_FPS,
@@ -725,15 +728,19 @@ class JSBSimAircraft:
             run()
 
     def state(self) -> AircraftState:
-        """Current state in the shared frame (reads 19 cached property nodes)."""
+        """Current state in the shared frame (reads 19 cached property nodes, ~3 us)."""
         (lat, lon, h_ft, psi, vn, ve, vd, vt, vg, phi, theta, psid, alpha, nz,
          thr, ail, ele, rud, beta) = [g() for g in self._getters]
         h = h_ft * FT_M
         n, e, _ = self.frame._geodetic_to_ned_scalar(lat, lon, h)
-        return AircraftState(
+        # Bypass the frozen dataclass __init__ (20 object.__setattr__ calls,
+        # ~2 us, the largest cost of the per-period read); same object results.
+        st = _new(AircraftState)
+        st.__dict__.update(zip(_STATE_FIELDS, (
             n, e, h, psi, vn * FT_M, ve * FT_M, vd * FT_M, vt * FT_M, vg * FT_M,
             phi, theta, psid, alpha, nz, thr, ail, ele, rud, beta, self._get_time(),
-        )
+        )))
+        return st
 
     def health(self) -> str | None:
         """``None`` if flying normally, else ``'nan'`` or ``'stall'``."""
