@@ -79,12 +79,34 @@ def plot_trajectories(results: dict, metrics: dict, path: Path, *, title: str = 
     for each model a circle of radius 2 R_s is drawn around both UAVs of the
     minimum-separation pair at the closest approach.
     """
-    fig = _figure(7.5, 7.0)
-    ax = fig.add_subplot(1, 1, 1)
+    fig = _figure(13.0, 6.5)
     runs = _runs(results)
+    centre = None
+    for ax, zoom in ((fig.add_subplot(1, 2, 1), False), (fig.add_subplot(1, 2, 2), True)):
+        centre = _draw_tracks(ax, runs, metrics) if not zoom else centre
+        if zoom:
+            _draw_tracks(ax, runs, metrics)
+            if centre is not None:
+                half = max(150.0, 2.5 * runs[0][1].params.r_conflict_out_m)
+                ax.set_xlim(centre[1] - half, centre[1] + half)
+                ax.set_ylim(centre[0] - half, centre[0] + half)
+            ax.set_title("zoom on the closest approach", fontsize=9)
+        else:
+            ax.set_title(title or "trajectories", fontsize=10)
+            ax.legend(fontsize=7, loc="best", ncol=2)
+        ax.set_aspect("equal", adjustable="box" if zoom else "datalim")
+        ax.set_xlabel("east (m)")
+        ax.set_ylabel("north (m)")
+        ax.grid(True, lw=0.3)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _draw_tracks(ax, runs: list, metrics: dict):
+    """Draw paths, tracks, danger stretches and 2 R_s circles; return the closest-approach centre."""
+    centre = None
     if runs:
-        ref = runs[0][1]
-        for wp in ref.paths:
+        for wp in runs[0][1].paths:
             wp = np.asarray(wp)
             ax.plot(wp[:, 1], wp[:, 0], color="0.75", lw=0.7, zorder=1)
     for model, res in runs:
@@ -94,28 +116,24 @@ def plot_trajectories(results: dict, metrics: dict, path: Path, *, title: str = 
             c = _colour(i)
             e, n = res.pos_m[:, i, 1], res.pos_m[:, i, 0]
             ax.plot(e, n, ls, color=c, lw=1.0, label=f"{uid} {model}", zorder=2)
-            d = np.where(danger[:, i], n, np.nan)
-            ax.plot(e, d, ls, color=c, lw=3.2, alpha=0.6, zorder=3)
+            ax.plot(e, np.where(danger[:, i], n, np.nan), ls, color=c, lw=3.2, alpha=0.6, zorder=3)
             ax.plot(e[0], n[0], "o", color=c, ms=6, alpha=0.5)
         m = metrics.get(model) or {}
         pair, t_min = m.get("min_separation_pair"), m.get("time_of_min_separation_s")
         if pair and t_min is not None:
             k = int(np.argmin(np.abs(res.t_s - t_min)))
             two_rs = 2.0 * res.params.r_safe_m
+            pts = []
             for uid in pair:
                 i = res.ids.index(uid)
+                pts.append(res.pos_m[k, i])
                 ax.add_patch(_circle((res.pos_m[k, i, 1], res.pos_m[k, i, 0]), two_rs, _colour(i), ls))
+            if centre is None:
+                centre = np.mean(pts, axis=0)
     if runs:
         ax.plot([], [], color="k", lw=3.2, alpha=0.6, label="danger mode")
         ax.plot([], [], color="0.75", lw=0.7, label="reference path")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("east (m)")
-    ax.set_ylabel("north (m)")
-    ax.set_title(title or "trajectories (circles: 2 R_s at closest approach)")
-    ax.grid(True, lw=0.3)
-    ax.legend(fontsize=7, loc="best", ncol=2)
-    fig.tight_layout()
-    return _save(fig, path)
+    return centre
 
 
 def _circle(centre, radius, colour, ls):

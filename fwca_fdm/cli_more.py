@@ -1,0 +1,102 @@
+"""Command line of ``fwca compare``, ``fwca report`` and ``fwca sweep`` (argument parsing only)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .errors import InputError
+
+
+def _jobs(args) -> int:
+    if args.jobs < 1:
+        raise InputError(f"must be at least 1, got {args.jobs}", key="jobs")
+    return args.jobs
+
+
+def cmd_compare(args) -> int:
+    from .report import compare, resolve_models, resolve_variants
+    from .scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    variants = resolve_variants(args.variant, ("paper", "combined"))
+    models = resolve_models(args.models)
+    out = Path(args.out) if args.out else Path("out") / f"compare_{scenario.name}"
+    path = compare(scenario, variants, models, out, jobs=_jobs(args))
+    print(f"written: {path}")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from .report import build_report, resolve_models, resolve_variants
+    from .scenario import bundled_scenarios, load_scenario
+    from .variants import VARIANTS
+
+    specs = args.scenarios if args.scenarios else bundled_scenarios()
+    scenarios, seen = [], set()
+    for spec in specs:  # every scenario is validated before anything runs or is written
+        sc = load_scenario(spec)
+        if sc.name in seen:
+            continue
+        seen.add(sc.name)
+        scenarios.append(sc)
+    variants = resolve_variants(args.variants, tuple(VARIANTS))
+    models = resolve_models(args.models)
+    summary = build_report(scenarios, variants, models, Path(args.out), jobs=_jobs(args))
+    for c in summary["claims"]:
+        print(c["text"].replace("**", ""))
+    print(f"written: {Path(args.out) / 'index.md'}")
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from .report import resolve_models, resolve_variants
+    from .sweep import DEFAULT_VARIANTS, run_sweep
+
+    variants = resolve_variants(args.variants, DEFAULT_VARIANTS)
+    models = resolve_models(args.models)
+    summary = run_sweep(variants, models, Path(args.out), n_angles=args.angles, n_offsets=args.offsets,
+                        max_offset_m=args.max_offset_m, speed_ratios=args.speed_ratios,
+                        min_angle_deg=args.min_angle_deg, jobs=_jobs(args))
+    for r in summary["table"]:
+        frac = "n/a" if r["collision_fraction"] is None else f"{100 * r['collision_fraction']:.0f} %"
+        print(f"{r['variant']:14s} {r['model']:9s} ratio {r['speed_ratio']:g}: collisions {r['n_collision']}"
+              f"/{r['n_cells']} ({frac})")
+    print(f"written: {Path(args.out) / 'sweep.md'}")
+    return 0
+
+
+def add_parsers(sub) -> None:
+    """Add ``compare``, ``report`` and ``sweep`` to the ``fwca`` subparsers."""
+    from .variants import VARIANTS
+
+    models_help = "models to run (default: kinematic fdm; kinematic only if the FDM backend is missing)"
+    p = sub.add_parser("compare", help="one scenario in both models, side by side, with figures")
+    p.add_argument("scenario", help="scenario file, or the name of a bundled scenario")
+    p.add_argument("--variant", action="append", metavar="NAME",
+                   help=f"variant (repeatable; default paper and combined); one of: {', '.join(VARIANTS)}")
+    p.add_argument("--models", nargs="+", metavar="MODEL", help=models_help)
+    p.add_argument("--out", help="output folder (default out/compare_<scenario>)")
+    p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("report", help="every bundled scenario x variant x model: reports/index.md")
+    p.add_argument("--out", default="reports", help="report folder (default reports)")
+    p.add_argument("--variants", nargs="+", metavar="NAME", help="variants (default: all)")
+    p.add_argument("--models", nargs="+", metavar="MODEL", help=models_help)
+    p.add_argument("--scenarios", nargs="+", metavar="SCENARIO",
+                   help="scenario files or bundled names (default: all bundled)")
+    p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("sweep", help="two-UAV encounters over encounter angle x miss offset")
+    p.add_argument("--variants", nargs="+", metavar="NAME", help="variants (default: paper combined)")
+    p.add_argument("--models", nargs="+", metavar="MODEL", help=models_help)
+    p.add_argument("--angles", type=int, default=7, help="number of encounter angles (default 7)")
+    p.add_argument("--min-angle-deg", type=float, default=30.0,
+                   help="smallest encounter angle, deg (default 30; 0 = same heading needs a speed ratio != 1)")
+    p.add_argument("--offsets", type=int, default=7, help="number of offsets (default 7)")
+    p.add_argument("--max-offset-m", type=float, default=60.0, help="offsets span -M..M m (default 60)")
+    p.add_argument("--speed-ratios", type=float, nargs="+", default=[1.0], metavar="R",
+                   help="speed ratios V_B / V_A (default 1)")
+    p.add_argument("--out", default="out/sweep", help="output folder (default out/sweep)")
+    p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    p.set_defaults(func=cmd_sweep)

@@ -1,0 +1,807 @@
+"""Compare reports (one scenario, kinematic vs FDM) and the full report over all scenarios.
+
+Pure computation (verdicts, tables, claims, findings, markdown text) is kept
+apart from the I/O functions (:func:`run_tasks`, :func:`write_compare`,
+:func:`compare`, :func:`build_report`). Markdown and JSON contain no time
+stamps or wall-clock times, so equal inputs give equal bytes.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import atomic_dir
+from .errors import InputError
+from .result import write_json
+
+MODELS = ("kinematic", "fdm")
+#: variants that get figures in ``fwca report`` (when selected)
+FIGURE_VARIANTS = ("paper", "combined")
+#: paper claims (section V)
+TWO_UAV_SCENARIO, THREE_UAV_SCENARIO = "paper_two_uav", "paper_three_uav"
+THREE_UAV_CLAIM_M, THREE_UAV_TOL_M = 24.7, 5.0
+
+#: assumption thresholds (stated in every report)
+SPEED_TOL_FRACTION = 0.05      # constant speed holds if |V - V_ref| <= 5 % of V_ref
+ALTITUDE_TOL_RS = 0.1          # constant altitude holds if |h - h_ref| <= 0.1 R_s
+MANOEUVRE_TOL_RCI = 0.1        # assumption 3 holds if distance flown in danger mode <= 0.1 R_c^i
+
+
+# --------------------------------------------------------------------------- selection
+
+def fdm_available() -> bool:
+    """True when the JSBSim backend module can be imported."""
+    try:
+        import fwca_fdm.sim.fdm  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def resolve_models(requested) -> list:
+    """Models to run.
+
+    Parameters
+    ----------
+    requested : list of str or None
+        None: both models if the FDM backend is available, else kinematic only
+        (with a note on stderr).
+
+    Raises
+    ------
+    InputError
+        Unknown model, or ``fdm`` asked for while its backend is missing.
+    """
+    if requested is None:
+        if fdm_available():
+            return list(MODELS)
+        print("fwca: note: FDM backend not available, running the kinematic model only",
+              file=sys.stderr)
+        return ["kinematic"]
+    out = []
+    for m in requested:
+        if m not in MODELS:
+            raise InputError(f"unknown model {m!r} (known: {', '.join(MODELS)})", key="models")
+        if m not in out:
+            out.append(m)
+    if "fdm" in out and not fdm_available():
+        raise InputError("FDM backend (fwca_fdm.sim.fdm) is not available; use --models kinematic",
+                         key="models")
+    if not out:
+        raise InputError("no model given", key="models")
+    return out
+
+
+def resolve_variants(requested, default) -> list:
+    """Variant names, validated, duplicates removed, order kept."""
+    from .variants import get_variant
+
+    names = list(default) if requested is None else list(requested)
+    out = []
+    for name in names:
+        get_variant(name)
+        if name not in out:
+            out.append(name)
+    if not out:
+        raise InputError("no variant given", key="variants")
+    return out
+
+
+# --------------------------------------------------------------------------- pure computation
+
+def danger_stretches(res) -> dict:
+    """Contiguous danger-mode stretches of each UAV.
+
+    Parameters
+    ----------
+    res : RunResult
+
+    Returns
+    -------
+    stretches : dict of str -> list of dict
+        Per UAV id: ``{"t_start_s", "duration_s", "distance_m"}`` (distance
+        flown over ground during the stretch, m).
+    """
+    period = res.params.control_period_s
+    out = {}
+    for i, uid in enumerate(res.ids):
+        d = res.danger[:, i] if len(res.t_ctrl_s) else np.zeros(0, dtype=bool)
+        starts = np.flatnonzero(d & ~np.concatenate([[False], d[:-1]]))
+        ends = np.flatnonzero(d & ~np.concatenate([d[1:], [False]]))
+        steps = np.linalg.norm(np.diff(res.pos_m[:, i], axis=0), axis=-1)
+        cum = np.concatenate([[0.0], np.cumsum(steps)])
+        lst = []
+        for a, b in zip(starts, ends):
+            t0, t1 = float(res.t_ctrl_s[a]), float(res.t_ctrl_s[b] + period)
+            dist = float(np.interp(t1, res.t_s, cum) - np.interp(t0, res.t_s, cum))
+            lst.append({"t_start_s": round(t0, 3), "duration_s": round(t1 - t0, 3),
+                        "distance_m": round(dist, 3)})
+        out[uid] = lst
+    return out
+
+
+def manoeuvre_summary(res) -> dict:
+    """Longest (by distance flown) danger-mode stretch over all UAVs.
+
+    Returns
+    -------
+    summary : dict
+        ``uav``, ``t_start_s``, ``duration_s``, ``distance_m``,
+        ``ratio_rci`` (distance / R_c^i) and ``n_stretches``; ``uav`` is None
+        when no UAV entered danger mode.
+    """
+    best = {"uav": None, "t_start_s": None, "duration_s": 0.0, "distance_m": 0.0, "ratio_rci": 0.0}
+    count = 0
+    for uid, lst in danger_stretches(res).items():
+        count += len(lst)
+        for s in lst:
+            if s["distance_m"] > best["distance_m"]:
+                best = {"uav": uid, **s, "ratio_rci": round(s["distance_m"] / res.params.r_conflict_in_m, 3)}
+    best["n_stretches"] = count
+    return best
+
+
+def _uav_max(metrics: dict, key: str):
+    vals = [u[key] for u in (metrics or {}).get("uav", {}).values() if u.get(key) is not None]
+    if not vals:
+        return None, None
+    uid = max(sorted((metrics or {}).get("uav", {})), key=lambda k: metrics["uav"][k].get(key) or -math.inf)
+    return max(vals), uid
+
+
+def _f(x, fmt: str = ".2f", unit: str = "") -> str:
+    if x is None:
+        return "n/a"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, (int, float)):
+        return f"{x:{fmt}}{unit}"
+    return str(x)
+
+
+def assumption_verdicts(metrics: dict, manoeuvre: dict, comms: dict) -> list:
+    """One verdict per kinematic assumption of the paper.
+
+    Parameters
+    ----------
+    metrics : dict of str -> dict
+        Metrics per model (``"kinematic"``, ``"fdm"``); the FDM run is judged
+        when present, else the kinematic one.
+    manoeuvre : dict of str -> dict
+        :func:`manoeuvre_summary` per model.
+    comms : dict
+        The scenario's comms settings (``latency_s``, ``drop_probability``,
+        ``position_noise_m``, ``velocity_noise_mps``, ``extrapolate``).
+
+    Returns
+    -------
+    verdicts : list of dict
+        ``{"assumption", "verdict", "measured", "threshold", "model"}``;
+        verdict is ``holds``, ``violated`` or ``not measured``.
+    """
+    model = "fdm" if metrics.get("fdm") and metrics["fdm"].get("uav") else "kinematic"
+    m = metrics.get(model) or {}
+    p = m.get("params") or {}
+    period = p.get("control_period_s", 0.1)
+    out = []
+
+    def add(name, verdict, measured, threshold):
+        out.append({"assumption": name, "verdict": verdict, "measured": measured,
+                    "threshold": threshold, "model": model})
+
+    lag, lag_uav = _uav_max(m, "heading_rate_lag_s")
+    rms, _ = _uav_max(m, "psi_dot_rms_error_rps")
+    if model == "fdm":
+        ok = lag is not None and lag <= period + 1e-9
+        add("instant heading rate (eq. 1: psi_dot = omega)",
+            "not measured" if lag is None else ("holds" if ok else "violated"),
+            f"heading-rate lag {_f(lag, '.2f', ' s')} (worst UAV {lag_uav}), RMS tracking error "
+            f"{_f(rms, '.3f', ' rad/s')}", f"lag <= T = {period:g} s")
+        dv, dv_uav = _uav_max(m, "airspeed_dev_max_mps")
+        lim = SPEED_TOL_FRACTION * p.get("speed_mps", 19.0)
+        add("constant speed (eq. 1: |v| = const)",
+            "not measured" if dv is None else ("holds" if dv <= lim else "violated"),
+            f"airspeed deviation max {_f(dv, '.2f', ' m/s')} (UAV {dv_uav})",
+            f"<= {100 * SPEED_TOL_FRACTION:g} % of V = {lim:.2f} m/s")
+        dh, dh_uav = _uav_max(m, "altitude_dev_max_m")
+        lim = ALTITUDE_TOL_RS * p.get("r_safe_m", 15.0)
+        add("constant altitude (planar motion)",
+            "not measured" if dh is None else ("holds" if dh <= lim else "violated"),
+            f"altitude deviation max {_f(dh, '.2f', ' m')} (UAV {dh_uav})",
+            f"<= {ALTITUDE_TOL_RS:g} R_s = {lim:.2f} m")
+    else:
+        for name in ("instant heading rate (eq. 1: psi_dot = omega)", "constant speed (eq. 1: |v| = const)",
+                     "constant altitude (planar motion)"):
+            add(name, "holds", "by construction of the kinematic model (no FDM run)", "-")
+    man = manoeuvre.get(model) or {}
+    rci = p.get("r_conflict_in_m", 55.0)
+    if man.get("uav") is None:
+        add("short manoeuvre (assumption 3)", "holds", "no UAV entered danger mode",
+            f"distance flown in danger mode <= {MANOEUVRE_TOL_RCI:g} R_c^i = {MANOEUVRE_TOL_RCI * rci:.1f} m")
+    else:
+        ok = man["distance_m"] <= MANOEUVRE_TOL_RCI * rci
+        add("short manoeuvre (assumption 3)", "holds" if ok else "violated",
+            f"longest manoeuvre (UAV {man['uav']}) lasted {man['duration_s']:.1f} s, "
+            f"{man['distance_m']:.0f} m flown, {man['ratio_rci']:.2f}x R_c^i "
+            f"({man['n_stretches']} danger stretches in all)",
+            f"distance flown in danger mode <= {MANOEUVRE_TOL_RCI:g} R_c^i = {MANOEUVRE_TOL_RCI * rci:.1f} m")
+    latency = float(comms.get("latency_s", 0.0))
+    perfect = (latency == 0.0 and not comms.get("drop_probability") and not comms.get("position_noise_m")
+               and not comms.get("velocity_noise_mps"))
+    comm_txt = ("perfect comms (no latency, loss or noise)" if perfect else
+                "comms: " + ", ".join(f"{k} = {comms[k]}" for k in sorted(comms)))
+    eff = latency + (lag or 0.0)
+    ok = perfect and (lag is None or lag <= period + 1e-9)
+    add("no delay (assumption 1)", "holds" if ok else "violated",
+        f"{comm_txt}; effective delay = latency {latency:g} s + heading-rate lag "
+        f"{_f(lag, '.2f', ' s')} = {eff:.2f} s", f"perfect comms and effective delay <= T = {period:g} s")
+    return out
+
+
+def flatten_metrics(metrics: dict, prefix: str = "") -> dict:
+    """Numeric and boolean metric leaves as ``{dotted.key: value}`` (``params`` left out)."""
+    out = {}
+    for k in sorted(metrics or {}):
+        v = metrics[k]
+        key = f"{prefix}{k}"
+        if k == "params" and not prefix:
+            continue
+        if isinstance(v, dict):
+            out.update(flatten_metrics(v, key + "."))
+        elif isinstance(v, (bool, int, float)) or v is None:
+            out[key] = v
+        elif isinstance(v, (list, str)) and not prefix:
+            out[key] = "-".join(v) if isinstance(v, list) else v
+    return out
+
+
+def metrics_table_lines(kin: dict | None, fdm: dict | None) -> list:
+    """Markdown table of every metric, kinematic | FDM | FDM - kinematic."""
+    a, b = flatten_metrics(kin), flatten_metrics(fdm)
+    keys = sorted(set(a) | set(b))
+    lines = ["| metric | kinematic | FDM | FDM - kinematic |", "|---|---:|---:|---:|"]
+    for k in keys:
+        x, y = a.get(k), b.get(k)
+        diff = "" if not (isinstance(x, (int, float)) and isinstance(y, (int, float))
+                          and not isinstance(x, bool) and not isinstance(y, bool)) else _num(y - x)
+        lines.append(f"| `{k}` | {_cell(x, k in a)} | {_cell(y, k in b)} | {diff} |")
+    return lines
+
+
+def _num(x) -> str:
+    return f"{x:+.4g}" if x != 0 else "0"
+
+
+def _cell(x, present: bool) -> str:
+    if not present:
+        return ""
+    if x is None:
+        return "n/a"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, float):
+        return f"{x:.4g}"
+    return str(x)
+
+
+def failed(metrics: dict | None) -> bool:
+    """True when a run is missing or did not complete (status not ok / loss_of_separation)."""
+    return metrics is None or metrics.get("status") not in ("ok", "loss_of_separation")
+
+
+def summary_row(metrics: dict) -> dict:
+    """One row of the summary table."""
+    dev, _ = _uav_max(metrics, "max_deviation_m")
+    dng, _ = _uav_max(metrics, "danger_time_s")
+    return {"scenario": metrics["scenario"], "variant": metrics["variant"], "model": metrics["model"],
+            "min_separation_m": metrics.get("min_separation_m"), "collision": metrics.get("collision"),
+            "max_deviation_m": dev, "max_danger_time_s": dng, "status": metrics.get("status")}
+
+
+def summary_table_lines(rows: list, *, with_scenario: bool = True) -> list:
+    """Markdown summary table."""
+    head = (["scenario"] if with_scenario else []) + ["variant", "model", "min sep (m)", "collision",
+                                                      "max deviation (m)", "max danger time (s)", "status"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        cells = ([r["scenario"]] if with_scenario else []) + [
+            r["variant"], r["model"], _f(r["min_separation_m"]),
+            "**COLLISION**" if r["collision"] else _f(r["collision"]),
+            _f(r["max_deviation_m"], ".1f"), _f(r["max_danger_time_s"], ".1f"), str(r["status"])]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def paper_claims(rows: list, *, law_variants=None) -> list:
+    """The paper's two section V claims, each marked reproduced or not.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`summary_row` rows.
+    law_variants : iterable of str or None
+        Candidates for "best variant" (default: every variant but ``none``).
+
+    Returns
+    -------
+    claims : list of dict
+        ``claim``, ``scenario``, ``criterion``, ``paper`` (per model:
+        min separation, reproduced), ``best`` (per model: variant, min
+        separation, reproduced), ``reproduced`` (paper variant, kinematic
+        model: the paper's own model), ``text``.
+    """
+    def ok2(x):
+        return x is not None and x > 30.0
+
+    def ok3(x):
+        return x is not None and x > 0.0 and abs(x - THREE_UAV_CLAIM_M) <= THREE_UAV_TOL_M
+
+    specs = [
+        ("two-UAV: separation stays strictly above 2 R_s = 30 m", TWO_UAV_SCENARIO,
+         "reproduced if min separation > 30 m", ok2),
+        (f"three-UAV: minimum separation {THREE_UAV_CLAIM_M} m", THREE_UAV_SCENARIO,
+         f"reproduced if 0 < min separation and |min - {THREE_UAV_CLAIM_M}| <= {THREE_UAV_TOL_M:g} m", ok3),
+    ]
+    out = []
+    for claim, scen, crit, ok in specs:
+        srows = [r for r in rows if r["scenario"] == scen]
+        entry = {"claim": claim, "scenario": scen, "criterion": crit, "paper": {}, "best": {},
+                 "reproduced": None}
+        for model in MODELS:
+            mrows = [r for r in srows if r["model"] == model]
+            pr = [r for r in mrows if r["variant"] == "paper"]
+            if pr:
+                x = pr[0]["min_separation_m"]
+                entry["paper"][model] = {"min_separation_m": x, "reproduced": ok(x)}
+            cands = [r for r in mrows if r["variant"] != "none" and (law_variants is None
+                                                                     or r["variant"] in law_variants)
+                     and r["min_separation_m"] is not None]
+            if cands:
+                best = max(cands, key=lambda r: r["min_separation_m"])  # first of equals: run order
+                entry["best"][model] = {"variant": best["variant"], "min_separation_m": best["min_separation_m"],
+                                        "reproduced": ok(best["min_separation_m"])}
+        if "kinematic" in entry["paper"]:
+            entry["reproduced"] = entry["paper"]["kinematic"]["reproduced"]
+        entry["text"] = _claim_text(entry)
+        out.append(entry)
+    return out
+
+
+def _claim_text(c: dict) -> str:
+    if not c["paper"] and not c["best"]:
+        return f"**{c['claim']}** — not run (scenario `{c['scenario']}` not selected)."
+    verdict = {True: "REPRODUCED", False: "NOT REPRODUCED", None: "not judged (no kinematic `paper` run)"}
+    parts = [f"**{c['claim']}** — {verdict[c['reproduced']]} ({c['criterion']}; judged on the `paper` "
+             f"variant in the kinematic model, the paper's own model)."]
+    for model, v in c["paper"].items():
+        parts.append(f"`paper` / {model}: {_f(v['min_separation_m'])} m "
+                     f"({'reproduced' if v['reproduced'] else 'not reproduced'}).")
+    for model, v in c["best"].items():
+        x = v["min_separation_m"]
+        parts.append(f"best variant / {model}: `{v['variant']}` {_f(x)} m "
+                     f"({'meets' if v['reproduced'] else 'does not meet'} the criterion; "
+                     f"{'above' if x is not None and x > 30.0 else 'not above'} 2 R_s = 30 m).")
+    return " ".join(parts)
+
+
+def _ranges(values: list, grid: list) -> str:
+    """Compress ``values`` (a subset of ``grid``) into runs of consecutive grid entries."""
+    idx = sorted(grid.index(v) for v in values)
+    runs, start = [], None
+    for k, i in enumerate(idx):
+        if start is None:
+            start = i
+        if k + 1 == len(idx) or idx[k + 1] != i + 1:
+            runs.append((grid[start], grid[i]))
+            start = None
+    return ", ".join(f"{a:g}" if a == b else f"{a:g}-{b:g}" for a, b in runs)
+
+
+def findings(runs: list, scenarios: dict) -> list:
+    """'What we found', generated from the numbers.
+
+    Parameters
+    ----------
+    runs : list of dict
+        ``{"metrics", "manoeuvre"}`` per run, in run order.
+    scenarios : dict of str -> Scenario
+        For the ``[expect]`` checks.
+
+    Returns
+    -------
+    lines : list of str
+        Markdown bullet lines.
+    """
+    from .metrics import check_expectations
+
+    out = []
+    ms = [r["metrics"] for r in runs]
+    variants = list(dict.fromkeys(m["variant"] for m in ms))
+    # collisions per variant
+    for v in variants:
+        vm = [m for m in ms if m["variant"] == v]
+        col = [m for m in vm if m.get("collision")]
+        where = ", ".join(f"{m['scenario']} ({m['model']}, {_f(m['min_separation_m'])} m)" for m in col)
+        out.append(f"- `{v}`: collision (< 2 R_s) in {len(col)} of {len(vm)} runs"
+                   + (f": {where}." if col else "."))
+    # best variant
+    law = [v for v in variants if v != "none"]
+    if law:
+        def score(v):
+            vm = [m for m in ms if m["variant"] == v]
+            seps = [m["min_separation_m"] for m in vm if m.get("min_separation_m") is not None]
+            return (-sum(bool(m.get("collision")) for m in vm), min(seps) if seps else -math.inf)
+
+        best = max(law, key=score)  # first of equals: selection order
+        sc = score(best)
+        out.append(f"- Best variant over this selection: `{best}` ({-sc[0]} collisions, worst-case minimum "
+                   f"separation {_f(sc[1])} m).")
+    # FDM - kinematic
+    by_key = {(m["scenario"], m["variant"], m["model"]): m for m in ms}
+    diffs = []
+    for (s, v, model), m in by_key.items():
+        if model != "fdm":
+            continue
+        k = by_key.get((s, v, "kinematic"))
+        if k and k.get("min_separation_m") is not None and m.get("min_separation_m") is not None:
+            diffs.append((m["min_separation_m"] - k["min_separation_m"], s, v, k, m))
+    if diffs:
+        d = np.array([x[0] for x in diffs])
+        lo = min(diffs, key=lambda x: x[0])
+        hi = max(diffs, key=lambda x: x[0])
+        out.append(f"- FDM - kinematic minimum separation over {len(diffs)} scenario/variant pairs: mean "
+                   f"{d.mean():+.2f} m, median {np.median(d):+.2f} m; largest loss {lo[0]:+.2f} m "
+                   f"({lo[1]} / `{lo[2]}`: {lo[3]['min_separation_m']:.2f} -> {lo[4]['min_separation_m']:.2f} m), "
+                   f"largest gain {hi[0]:+.2f} m ({hi[1]} / `{hi[2]}`).")
+        newly = [f"{x[1]} / `{x[2]}`" for x in diffs if x[4].get("collision") and not x[3].get("collision")]
+        saved = [f"{x[1]} / `{x[2]}`" for x in diffs if x[3].get("collision") and not x[4].get("collision")]
+        out.append(f"- Collision in FDM but not in the kinematic model: {len(newly)}"
+                   + (f" ({', '.join(newly)})" if newly else "") + f"; the other way round: {len(saved)}"
+                   + (f" ({', '.join(saved)})" if saved else "") + ".")
+    # worst assumption violations (FDM)
+    # `none` is excluded: its command barely varies, so a lag fitted to it is noise.
+    fdm_runs = [r for r in runs if r["metrics"]["model"] == "fdm" and r["metrics"].get("uav")
+                and r["metrics"]["variant"] != "none"]
+    if fdm_runs:
+        for key, label, unit in (("heading_rate_lag_s", "heading-rate lag", "s"),
+                                 ("psi_dot_rms_error_rps", "heading-rate RMS tracking error", "rad/s"),
+                                 ("altitude_dev_max_m", "altitude deviation", "m"),
+                                 ("airspeed_dev_max_mps", "airspeed deviation", "m/s"),
+                                 ("max_bank_deg", "bank angle", "deg")):
+            best = None
+            for r in fdm_runs:
+                val, uid = _uav_max(r["metrics"], key)
+                if val is not None and (best is None or val > best[0]):
+                    best = (val, uid, r["metrics"])
+            if best:
+                out.append(f"- Worst {label} (FDM): {best[0]:.3g} {unit} ({best[2]['scenario']} / "
+                           f"`{best[2]['variant']}`, UAV {best[1]}).")
+    man = [r for r in runs if (r.get("manoeuvre") or {}).get("uav") is not None]
+    if man:
+        w = max(man, key=lambda r: r["manoeuvre"]["distance_m"])
+        mm = w["manoeuvre"]
+        out.append(f"- Longest manoeuvre (assumption 3): {mm['duration_s']:.1f} s, {mm['distance_m']:.0f} m flown, "
+                   f"{mm['ratio_rci']:.2f}x R_c^i ({w['metrics']['scenario']} / `{w['metrics']['variant']}` / "
+                   f"{w['metrics']['model']}, UAV {mm['uav']}); assumption 3 (negligible position change) is "
+                   f"violated whenever this exceeds {MANOEUVRE_TOL_RCI:g} R_c^i.")
+    bad = [m for m in ms if failed(m)]
+    out.append(f"- Failed runs (status not ok / loss_of_separation): {len(bad)}"
+               + (": " + ", ".join(f"{m['scenario']} / `{m['variant']}` / {m['model']}: {m['status']}"
+                                   + (f" ({m['status_reason']})" if m.get("status_reason") else "")
+                                   for m in bad) if bad else "") + ".")
+    # expectations
+    n_checked, fails = 0, []
+    for m in ms:
+        sc = scenarios.get(m["scenario"])
+        checks = sc.expect.get((m["variant"], m["model"])) if sc is not None else None
+        if checks:
+            n_checked += 1
+            f = check_expectations(m, checks)
+            if f:
+                fails.append(f"{m['scenario']} / `{m['variant']}` / {m['model']}: {'; '.join(f)}")
+    if n_checked:
+        out.append(f"- Scenario `[expect]` checks: {n_checked - len(fails)} of {n_checked} runs pass"
+                   + (": failing " + " | ".join(fails) if fails else "") + ".")
+    return out
+
+
+def _comms_dict(scenario) -> dict:
+    from dataclasses import asdict
+
+    return asdict(scenario.comms)
+
+
+def compare_markdown(scenario, variants: list, models: list, records: dict, figures: dict,
+                     *, figure_variants=None) -> str:
+    """Text of one scenario's compare report.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    variants, models : list of str
+        In order.
+    records : dict of (str, str) -> dict
+        ``(variant, model) -> {"metrics", "manoeuvre"}``.
+    figures : dict of str -> list of (str, str)
+        Per variant: ``(caption, file name)``.
+    figure_variants : list of str or None
+        Variants with a detailed section (default: all).
+    """
+    fv = variants if figure_variants is None else [v for v in variants if v in figure_variants]
+    p = scenario.params
+    lines = [f"# Compare: `{scenario.name}`", "", scenario.description or "", "",
+             f"{scenario.n} UAVs ({', '.join(scenario.ids)}), {scenario.duration_s:g} s; R_s = {p.r_safe_m:g} m "
+             f"(collision below 2 R_s = {2 * p.r_safe_m:g} m), R_c^i = {p.r_conflict_in_m:g} m, "
+             f"R_c^o = {p.r_conflict_out_m:g} m (as given; a variant may change them), "
+             f"omega_max = {p.omega_max_rps:g} rad/s, V = {p.speed_mps:g} m/s, T = {p.control_period_s:g} s.",
+             "", "Comms: " + ", ".join(f"{k} = {v}" for k, v in sorted(_comms_dict(scenario).items())), "",
+             f"Models: {', '.join(models)}.", ""]
+    if "fdm" not in models:
+        lines += ["_No FDM run in this report: the assumption verdicts below are for the kinematic model._", ""]
+    rows = [summary_row(records[(v, m)]["metrics"]) for v in variants for m in models if (v, m) in records]
+    lines += ["## Summary", ""] + summary_table_lines(rows, with_scenario=False) + [""]
+    problems = [r for r in rows if failed(r) or r["status"] not in ("ok", "loss_of_separation")]
+    for r in problems:
+        m = records[(r["variant"], r["model"])]["metrics"]
+        lines.append(f"**The {r['model']} run of `{r['variant']}` FAILED: status {m['status']}"
+                     + (f" ({m['status_reason']})" if m.get("status_reason") else "")
+                     + f", flown {_f(m.get('flown_s'), '.1f')} s of {scenario.duration_s:g} s. What it flew is "
+                       "shown below.**")
+    if problems:
+        lines.append("")
+    from .variants import VARIANTS
+
+    for v in fv:
+        var = VARIANTS[v]
+        lines += [f"## Variant `{v}`", "", f"{var.summary}" + (f" (departs from {var.departs_from})"
+                                                                if var.departs_from else ""), ""]
+        mets = {m: records[(v, m)]["metrics"] for m in models if (v, m) in records}
+        mans = {m: records[(v, m)]["manoeuvre"] for m in models if (v, m) in records}
+        for m, met in mets.items():
+            if failed(met):
+                lines += [f"**{m}: run failed — status `{met['status']}`"
+                          + (f": {met['status_reason']}" if met.get("status_reason") else "") + ".**", ""]
+        for caption, fname in figures.get(v, []):
+            lines += [f"![{caption}]({fname})", ""]
+        lines += ["### Kinematic assumptions of the paper", ""]
+        for vd in assumption_verdicts(mets, mans, _comms_dict(scenario)):
+            lines.append(f"- **{vd['assumption']}**: {vd['verdict'].upper()} ({vd['model']}) — {vd['measured']} "
+                         f"[threshold: {vd['threshold']}]")
+        lines += ["", "### All metrics", ""]
+        lines += metrics_table_lines(mets.get("kinematic"), mets.get("fdm")) + [""]
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def index_markdown(rows: list, claims: list, found: list, scenario_links: list, *, variants: list,
+                   models: list, autopilot: bool = False) -> str:
+    """Text of ``reports/index.md``."""
+    lines = ["# fwca-fdm report", "",
+             "Emergency collision-avoidance law of the paper, every selected bundled scenario x variant x "
+             "model. Collision = separation below 2 R_s (Definition 1).", "",
+             f"Variants: {', '.join(f'`{v}`' for v in variants)}. Models: {', '.join(models)}.", "",
+             "## Paper claims (section V)", ""]
+    lines += [f"- {c['text']}" for c in claims] + ["", "## What we found", ""] + found + [""]
+    lines += ["## Scenario reports", ""] + [f"- [{name}]({name}/report.md)" for name in scenario_links]
+    if autopilot:
+        lines += ["- [autopilot design check](autopilot/autopilot.md) (loop margins, step and reversal)"]
+    lines += [""]
+    lines += ["## Summary table", ""] + summary_table_lines(rows) + [""]
+    lines += ["Thresholds of the assumption verdicts: heading-rate lag <= T; airspeed deviation <= "
+              f"{100 * SPEED_TOL_FRACTION:g} % of V; altitude deviation <= {ALTITUDE_TOL_RS:g} R_s; distance flown "
+              f"in one danger stretch <= {MANOEUVRE_TOL_RCI:g} R_c^i; perfect comms and effective delay <= T.", ""]
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- running (I/O)
+
+def _error_metrics(scenario, model: str, variant: str, exc: BaseException) -> dict:
+    return {"scenario": scenario.name, "model": model, "variant": variant, "status": "error",
+            "status_reason": f"{type(exc).__name__}: {exc}".splitlines()[0], "completed": False,
+            "flown_s": None, "min_separation_m": None, "min_separation_pair": None,
+            "time_of_min_separation_s": None, "collision": None, "time_below_2rs_s": None,
+            "r_c_bound_m": None, "params": {}, "pairs": {}, "uav": {}}
+
+
+def run_one(task: tuple) -> dict:
+    """Fly one ``(scenario, model, variant_name, keep_result)`` task (runs in a worker process).
+
+    Returns
+    -------
+    record : dict
+        ``metrics``, ``manoeuvre`` and ``result`` (the RunResult when
+        ``keep_result``, else None). An exception inside the run becomes
+        status ``error`` with the message as reason.
+    """
+    from .runner import run_and_measure
+    from .variants import get_variant
+
+    scenario, model, vname, keep = task
+    try:
+        res, metrics = run_and_measure(scenario, model, get_variant(vname))
+    except Exception as exc:  # noqa: BLE001 - reported, not hidden
+        return {"metrics": _error_metrics(scenario, model, vname, exc), "manoeuvre": {}, "result": None}
+    return {"metrics": metrics, "manoeuvre": manoeuvre_summary(res), "result": res if keep else None}
+
+
+def run_tasks(tasks: list, *, jobs: int = 2, desc: str = "runs", worker=run_one) -> list:
+    """Run tasks on ``jobs`` processes with a progress bar; results in task order.
+
+    Every run is deterministic, so the results equal a serial run's.
+
+    Parameters
+    ----------
+    tasks : list
+        Picklable task arguments for ``worker``.
+    jobs : int
+        Worker processes (1: run in this process).
+    desc : str
+        Progress-bar label.
+    worker : callable
+        Top-level function of one task.
+    """
+    from tqdm import tqdm
+
+    out = [None] * len(tasks)
+    bar = tqdm(total=len(tasks), desc=desc, unit="run", disable=not sys.stderr.isatty(), file=sys.stderr,
+               leave=False)
+    try:
+        if jobs <= 1 or len(tasks) <= 1:
+            for i, t in enumerate(tasks):
+                out[i] = worker(t)
+                bar.update(1)
+        else:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor, as_completed
+
+            ctx = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+                futs = {pool.submit(worker, t): i for i, t in enumerate(tasks)}
+                for fut in as_completed(futs):
+                    out[futs[fut]] = fut.result()
+                    bar.update(1)
+    finally:
+        bar.close()
+    return out
+
+
+def write_figures(directory: Path, variant: str, results: dict, metrics: dict, scenario_name: str) -> list:
+    """Write one variant's figures; return ``(caption, file name)`` pairs."""
+    from . import plots
+
+    directory = Path(directory)
+    have = {m: r for m, r in results.items() if r is not None}
+    if not have:
+        return []
+    tag = f"{scenario_name} / {variant}"
+    figs = []
+    for kind, caption, fn in (
+            ("trajectories", "trajectories (kinematic dashed, FDM solid, thick = danger mode)",
+             lambda p: plots.plot_trajectories(have, metrics, p, title=f"{tag}: trajectories")),
+            ("separation", "separation of every pair", lambda p: plots.plot_separation(
+                have, p, title=f"{tag}: separation")),
+            ("deviation", "deviation from the reference path", lambda p: plots.plot_deviation(
+                have, p, title=f"{tag}: deviation")),
+            ("modes", "mode timeline", lambda p: plots.plot_modes(have, p, title=f"{tag}: modes"))):
+        name = f"{variant}_{kind}.png"
+        fn(directory / name)
+        figs.append((caption, name))
+    fdm = have.get("fdm")
+    if fdm is not None and fdm.extras:
+        name = f"{variant}_fdm_tracking.png"
+        plots.plot_fdm_tracking(fdm, directory / name, title=f"{tag}: FDM heading rate, bank, altitude, airspeed")
+        figs.append(("FDM: commanded vs achieved heading rate, bank, altitude, airspeed", name))
+    return figs
+
+
+def write_compare(directory: Path, scenario, variants: list, models: list, records: dict,
+                  *, figure_variants=None) -> Path:
+    """Write ``report.md``, ``metrics.json`` and figures of one scenario into ``directory``.
+
+    Parameters
+    ----------
+    directory : pathlib.Path
+        Existing folder (the caller makes it atomic).
+    records : dict of (str, str) -> dict
+        ``(variant, model) -> record`` from :func:`run_one`.
+    """
+    directory = Path(directory)
+    fv = variants if figure_variants is None else [v for v in variants if v in figure_variants]
+    figures = {}
+    for v in fv:
+        results = {m: records[(v, m)]["result"] for m in models if (v, m) in records}
+        metrics = {m: records[(v, m)]["metrics"] for m in models if (v, m) in records}
+        figures[v] = write_figures(directory, v, results, metrics, scenario.name)
+    text = compare_markdown(scenario, variants, models, records, figures, figure_variants=fv)
+    (directory / "report.md").write_text(text, encoding="utf-8")
+    payload = {v: {m: {"metrics": records[(v, m)]["metrics"], "manoeuvre": records[(v, m)]["manoeuvre"]}
+                   for m in models if (v, m) in records} for v in variants}
+    write_json(payload, directory / "metrics.json")
+    return directory / "report.md"
+
+
+def compare(scenario, variants: list, models: list, out: Path, *, jobs: int = 2) -> Path:
+    """Run one scenario in every model for each variant and write the compare report atomically."""
+    tasks = [(scenario, m, v, True) for v in variants for m in models]
+    recs = run_tasks(tasks, jobs=jobs, desc=f"compare {scenario.name}")
+    records = {(t[2], t[1]): r for t, r in zip(tasks, recs)}
+    with atomic_dir(Path(out)) as tmp:
+        write_compare(tmp, scenario, variants, models, records)
+    return Path(out) / "report.md"
+
+
+def build_report(scenarios: list, variants: list, models: list, out: Path, *, jobs: int = 2,
+                 figure_variants=FIGURE_VARIANTS) -> dict:
+    """The main job: every scenario x variant x model; writes ``out`` atomically.
+
+    Parameters
+    ----------
+    scenarios : list of Scenario
+    variants, models : list of str
+    out : pathlib.Path
+        Report folder (``index.md``, ``summary.json``, ``<scenario>/report.md``).
+    jobs : int
+        Worker processes.
+    figure_variants : iterable of str
+        Variants with figures in the scenario reports (those selected; if
+        none of them is selected, every selected variant).
+
+    Returns
+    -------
+    summary : dict
+        What ``summary.json`` holds.
+    """
+    fv = [v for v in variants if v in figure_variants] or list(variants)
+    tasks = [(sc, m, v, v in fv) for sc in scenarios for v in variants for m in models]
+    recs = run_tasks(tasks, jobs=jobs, desc="fwca report")
+    rows, runs = [], []
+    for t, r in zip(tasks, recs):
+        rows.append(summary_row(r["metrics"]))
+        runs.append({"metrics": r["metrics"], "manoeuvre": r["manoeuvre"]})
+    claims = paper_claims(rows)
+    scen_by_name = {sc.name: sc for sc in scenarios}
+    found = findings(runs, scen_by_name)
+    summary = {"settings": {"scenarios": [sc.name for sc in scenarios], "variants": list(variants),
+                            "models": list(models), "figure_variants": fv},
+               "rows": rows, "claims": claims, "findings": found,
+               "manoeuvres": [{"scenario": r["metrics"]["scenario"], "variant": r["metrics"]["variant"],
+                               "model": r["metrics"]["model"], **r["manoeuvre"]} for r in runs]}
+    with atomic_dir(Path(out)) as tmp:
+        for sc in scenarios:
+            records = {(t[2], t[1]): r for t, r in zip(tasks, recs) if t[0].name == sc.name}
+            sub = tmp / sc.name
+            sub.mkdir()
+            write_compare(sub, sc, variants, models, records, figure_variants=fv)
+        _carry_over(Path(out), tmp)
+        if "fdm" in models and not (tmp / "autopilot" / "autopilot.md").is_file():
+            from .fdm.autopilot_design import write_autopilot_report
+            write_autopilot_report("fwca_uav", tmp / "autopilot")
+        (tmp / "index.md").write_text(index_markdown(rows, claims, found, [sc.name for sc in scenarios],
+                                                     variants=variants, models=models,
+                                                     autopilot=(tmp / "autopilot" / "autopilot.md").is_file()),
+                                      encoding="utf-8")
+        write_json(summary, tmp / "summary.json")
+    return summary
+
+
+def _carry_over(old: Path, new: Path) -> None:
+    """Copy what other commands keep in ``old`` (e.g. ``autopilot/``) into ``new``.
+
+    Our own outputs (``index.md``, ``summary.json``, folders holding a
+    ``report.md``) are not carried over: the new report replaces them.
+    """
+    import shutil
+
+    if not old.is_dir():
+        return
+    for child in sorted(old.iterdir()):
+        if child.name.startswith(".") or (new / child.name).exists():
+            continue
+        if child.name in ("index.md", "summary.json") or (child / "report.md").is_file():
+            continue
+        if child.is_dir():
+            shutil.copytree(child, new / child.name, symlinks=True)
+        else:
+            shutil.copy2(child, new / child.name)
