@@ -142,6 +142,29 @@ def l1_command(pos_m, vel_mps, seg_idx, paths: PathSet, l1_m: float, omega_max_r
     return np.clip(omega, -omega_max_rps, omega_max_rps)
 
 
+def _nearest_foot(pos_m: np.ndarray, waypoints_m: np.ndarray):
+    """Per position: distance to each segment's foot point and the foot parameter.
+
+    The last segment extends past the final waypoint (as flown by the guidance).
+
+    Returns
+    -------
+    dist_m : ndarray, m, shape (m, k-1)
+    t : ndarray, shape (m, k-1)
+        Foot position along each segment, 0 at its start, 1 at its end.
+    seg_len_m : ndarray, m, shape (k-1,)
+    """
+    wp = np.asarray(waypoints_m, dtype=float)
+    a, d = wp[:-1], wp[1:] - wp[:-1]
+    seg_len = np.linalg.norm(d, axis=-1)
+    t = np.einsum("msk,sk->ms", pos_m[:, None, :] - a[None], d) / np.maximum(seg_len ** 2, 1e-12)
+    upper = np.ones(len(a))
+    upper[-1] = np.inf
+    t = np.clip(t, 0.0, upper)
+    dist = np.linalg.norm(pos_m[:, None, :] - (a[None] + t[..., None] * d[None]), axis=-1)
+    return dist, t, seg_len
+
+
 def cross_track_distance(pos_m: np.ndarray, waypoints_m: np.ndarray) -> np.ndarray:
     """Distance from positions to one reference path, m, shape (m,).
 
@@ -153,30 +176,12 @@ def cross_track_distance(pos_m: np.ndarray, waypoints_m: np.ndarray) -> np.ndarr
     pos_m : ndarray, m, shape (m, 2)
     waypoints_m : ndarray, m, shape (k, 2)
     """
-    wp = np.asarray(waypoints_m, dtype=float)
-    a, b = wp[:-1], wp[1:]
-    d = b - a
-    ln2 = np.maximum(np.einsum("sk,sk->s", d, d), 1e-12)
-    t = np.einsum("msk,sk->ms", pos_m[:, None, :] - a[None], d) / ln2
-    upper = np.ones(len(a))
-    upper[-1] = np.inf
-    t = np.clip(t, 0.0, upper)
-    foot = a[None] + t[..., None] * d[None]
-    return np.linalg.norm(pos_m[:, None, :] - foot, axis=-1).min(axis=1)
+    return _nearest_foot(pos_m, waypoints_m)[0].min(axis=1)
 
 
 def path_progress(pos_m: np.ndarray, waypoints_m: np.ndarray) -> np.ndarray:
     """Arc length along the reference path of the nearest foot point, m, shape (m,)."""
-    wp = np.asarray(waypoints_m, dtype=float)
-    a, b = wp[:-1], wp[1:]
-    d = b - a
-    seg_len = np.linalg.norm(d, axis=-1)
-    ln2 = np.maximum(seg_len ** 2, 1e-12)
-    t = np.einsum("msk,sk->ms", pos_m[:, None, :] - a[None], d) / ln2
-    upper = np.ones(len(a))
-    upper[-1] = np.inf
-    t = np.clip(t, 0.0, upper)
-    dist = np.linalg.norm(pos_m[:, None, :] - (a[None] + t[..., None] * d[None]), axis=-1)
+    dist, t, seg_len = _nearest_foot(pos_m, waypoints_m)
     best = dist.argmin(axis=1)
     cum = np.concatenate([[0.0], np.cumsum(seg_len)])
     rows = np.arange(len(pos_m))
