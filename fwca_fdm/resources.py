@@ -1,4 +1,5 @@
-"""Locate the bundled data folders (``aircraft/``, ``scenarios/``, ``campaigns/``).
+"""Locate the bundled data folders (``aircraft/``, ``scenarios/``, ``campaigns/``,
+``encounter_models/``).
 
 An installed wheel carries them under ``fwca_fdm/_data/``; a checkout or an
 editable install has them at the repository top. Nothing here depends on the
@@ -12,7 +13,8 @@ _PKG = Path(__file__).resolve().parent
 
 
 def data_dir(kind: str) -> Path:
-    """Return the bundled folder ``kind`` (``"aircraft"``, ``"scenarios"`` or ``"campaigns"``).
+    """Return the bundled folder ``kind`` (``"aircraft"``, ``"scenarios"``, ``"campaigns"`` or
+    ``"encounter_models"``).
 
     Parameters
     ----------
@@ -24,7 +26,7 @@ def data_dir(kind: str) -> Path:
     path : pathlib.Path
         Existing directory.
     """
-    if kind not in ("aircraft", "scenarios", "campaigns"):
+    if kind not in ("aircraft", "scenarios", "campaigns", "encounter_models"):
         raise ValueError(f"unknown data folder {kind!r}")
     for candidate in (_PKG / "_data" / kind, _PKG.parent / kind):
         if candidate.is_dir():
@@ -45,3 +47,8 @@ def scenarios_dir() -> Path:
 def campaigns_dir() -> Path:
     """Folder holding the bundled campaign TOML files."""
     return data_dir("campaigns")
+
+
+def encounter_models_dir() -> Path:
+    """Folder holding the vendored MIT LL encounter-model files and their licence."""
+    return data_dir("encounter_models")
