@@ -264,7 +264,7 @@ class _Reader:
             out.append(tok[1:-1])
         if len(set(out)) != len(out):
             dup = next(x for x in out if out.count(x) > 1)
-            self.fail(section, f"line {lineno}: label {dup!r} appears twice")
+            self.fail(section, f"line {lineno}: label '{dup}' appears twice")
         if len(out) > MAX_VARIABLES:
             self.fail(section, f"line {lineno}: {len(out)} variables, at most {MAX_VARIABLES}")
         return tuple(out)
@@ -306,7 +306,7 @@ class _Reader:
         want = sum(sizes.values())
         if len(flat) != want:
             self.fail(section, f"line {lineno}: expected {want} counts (sum of r_i * q_i over the "
-                      f"blocks of {', '.join(repr(labels[i]) for i in blocks)}), got {len(flat)}")
+                      f"blocks of {', '.join(labels[i] for i in blocks)}), got {len(flat)}")
         out, k = [None] * len(labels), 0
         for i in blocks:
             q = sizes[i] // bins[i]
@@ -314,7 +314,7 @@ class _Reader:
             block = flat[k:k + sizes[i]].reshape(q, bins[i]).copy()
             k += sizes[i]
             if block.sum() == 0:
-                self.fail(section, f"variable {labels[i]!r} has no counts at all")
+                self.fail(section, f"variable '{labels[i]}' has no counts at all")
             out[i] = _read_only(block)
         return tuple(out)
 
@@ -331,12 +331,12 @@ def _quantities(rd: _Reader, labels: tuple) -> tuple:
     out = []
     for label in labels:
         if label not in _BY_LABEL:
-            rd.fail("labels_initial", f"unknown variable {label!r} (known: "
-                    f"{', '.join(repr(q.value) for q in Quantity)})")
+            rd.fail("labels_initial", f"unknown variable '{label}' (known: "
+                    f"{', '.join(q.value for q in Quantity)})")
         out.append(_BY_LABEL[label])
     for q in Quantity:
         if not q.categorical and q not in out:
-            rd.fail("labels_initial", f"no variable {q.value!r} ({q.name.lower().replace('_', ' ')}), "
+            rd.fail("labels_initial", f"no variable '{q.value}' ({q.name.lower().replace('_', ' ')}), "
                     "which a track needs")
     return tuple(out)
 
@@ -350,16 +350,16 @@ def _temporal_map(rd: _Reader, init_labels: tuple, quantities: tuple, labels: tu
     for i, (label, q) in enumerate(zip(init_labels, quantities)):
         want = f"{label}(t)" if q.dynamic else label
         if labels[i] != want:
-            rd.fail(sec, f"label {i + 1} is {labels[i]!r}, expected {want!r} (the initial variables first, "
+            rd.fail(sec, f"label {i + 1} is '{labels[i]}', expected '{want}' (the initial variables first, "
                     "dynamic ones marked (t))")
         if q.dynamic:
             nxt = f"{label}(t+1)"
             if nxt not in labels[n:]:
-                rd.fail(sec, f"no {nxt!r} for {want!r}")
+                rd.fail(sec, f"no '{nxt}' for '{want}'")
             mapping.append((i, labels.index(nxt)))
     extra = set(labels[n:]) - {labels[j] for _, j in mapping}
     if extra:
-        rd.fail(sec, f"unexpected label {sorted(extra)[0]!r} (after the initial variables only the "
+        rd.fail(sec, f"unexpected label '{sorted(extra)[0]}' (after the initial variables only the "
                 "t+1 rates may follow)")
     return tuple(mapping)
 
@@ -370,17 +370,17 @@ def _boundaries(rd: _Reader, quantities: tuple, bins: tuple, labels: tuple) -> t
     for (lineno, line), q, r, label in zip(rd.lines(sec, len(quantities)), quantities, bins, labels):
         if line == "*":
             if not q.categorical:
-                rd.fail(sec, f"line {lineno}: {label!r} is not categorical; it needs {r + 1} bin edges, not '*'")
+                rd.fail(sec, f"line {lineno}: '{label}' is not categorical; it needs {r + 1} bin edges, not '*'")
             si.append(None)
             raw.append(None)
             continue
         if q.categorical:
-            rd.fail(sec, f"line {lineno}: {label!r} is categorical; expected '*'")
+            rd.fail(sec, f"line {lineno}: '{label}' is categorical; expected '*'")
         edges = rd.numbers(sec, lineno, line)
         if len(edges) != r + 1:
-            rd.fail(sec, f"line {lineno}: {label!r} has {r} bins, so {r + 1} edges are needed, got {len(edges)}")
+            rd.fail(sec, f"line {lineno}: '{label}' has {r} bins, so {r + 1} edges are needed, got {len(edges)}")
         if np.any(np.diff(edges) <= 0):
-            rd.fail(sec, f"line {lineno}: edges of {label!r} must be strictly increasing")
+            rd.fail(sec, f"line {lineno}: edges of '{label}' must be strictly increasing")
         raw.append(_read_only(edges))
         si.append(_read_only(edges * q.si_per_file_unit))
     return tuple(si), tuple(raw)
@@ -420,15 +420,15 @@ def parse_model(text: str, *, path: str = "<model>") -> EncounterModel:
     parents1, order1 = rd.graph("G_transition", m)
     for i in range(n):
         if parents1[i]:
-            rd.fail("G_transition", f"{labels1[i]!r} is given at time t and cannot have parents "
+            rd.fail("G_transition", f"'{labels1[i]}' is given at time t and cannot have parents "
                     f"(column {i + 1} must be all 0)")
     bins1 = rd.bins("r_transition", m)
     for i in range(n):
         if bins1[i] != bins0[i]:
-            rd.fail("r_transition", f"{labels1[i]!r} has {bins1[i]} bins, but {bins0[i]} in r_initial")
+            rd.fail("r_transition", f"'{labels1[i]}' has {bins1[i]} bins, but {bins0[i]} in r_initial")
     for i, j in tmap:
         if bins1[j] != bins0[i]:
-            rd.fail("r_transition", f"{labels1[j]!r} has {bins1[j]} bins, but {labels0[i]!r} has {bins0[i]}")
+            rd.fail("r_transition", f"'{labels1[j]}' has {bins1[j]} bins, but '{labels0[i]}' has {bins0[i]}")
     counts1 = rd.counts("N_transition", labels1, parents1, bins1, range(n, m))
     transition = Network(labels1, parents1, bins1, counts1, order1)
 

@@ -87,5 +87,5 @@ class Tables:
     def unseen(self, network_name: str, label: str, config: int) -> InputError:
         """The error for a draw from a parent configuration without counts (prior ``none``)."""
         section = "N_initial" if network_name == "initial" else "N_transition"
-        return InputError(f"variable {label!r}: parent configuration {config} has no counts, so it has no "
+        return InputError(f"variable '{label}': parent configuration {config} has no counts, so it has no "
                           "distribution without a prior (use the BDe prior)", key=section, file=self.model.path)
