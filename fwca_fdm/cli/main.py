@@ -7,7 +7,7 @@ import sys
 import traceback
 from pathlib import Path
 
-from fwca_fdm.cli import campaign, reports, sensitivity
+from fwca_fdm.cli import campaign, encounter_model, reports, sensitivity
 from fwca_fdm.cli.reports import FORCE_HELP
 from fwca_fdm.errors import InputError
 from fwca_fdm.sim.result import dumps_strict
@@ -309,6 +309,7 @@ def _add_parsers(sub) -> None:
     reports.add_parsers(sub)
     campaign.add_parsers(sub)
     sensitivity.add_parsers(sub)
+    encounter_model.add_parsers(sub)
 
 
 def build_parser() -> argparse.ArgumentParser:
