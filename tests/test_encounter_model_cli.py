@@ -66,8 +66,10 @@ def test_zero_bin_and_prior_flags(capsys, tmp_path):
     assert zeros["zero"] > 20 and zeros["uniform"] == 0
     unseen = tmp_path / "unseen.txt"
     unseen.write_text(TINY.replace("90 10 0 5 90 5 0 10 90 90", "90 10 0 5 90 5 0 0 0 90", 1))
-    rc, _, err = run(capsys, unseen, "--sample", 50, "--duration-s", 10, "--prior", "bde", "--out", tmp_path / "bde")
-    assert rc == 0, err
+    for prior in ("bde", "one"):
+        rc, _, err = run(capsys, unseen, "--sample", 50, "--duration-s", 10, "--prior", prior,
+                         "--out", tmp_path / prior)
+        assert rc == 0, err
     rc, _, err = run(capsys, unseen, "--sample", 50, "--duration-s", 10, "--prior", "none", "--out", tmp_path / "none")
     assert rc == 2 and f"{unseen}: N_transition: " in err and not (tmp_path / "none").exists()
 

@@ -88,6 +88,9 @@ def test_bde_prior_makes_an_unseen_configuration_uniform_and_none_refuses_it(tmp
     p = probabilities(m.transition, 5, DirichletPrior.BDE)
     np.testing.assert_allclose(p[2], [1 / 3] * 3, rtol=1e-15)
     np.testing.assert_allclose(p[0], (np.array([90, 10, 0]) + 1 / 9) / (100 + 3 / 9), rtol=1e-15)
+    np.testing.assert_allclose(probabilities(m.transition, 5, DirichletPrior.ONE)[0], np.array([91, 11, 1]) / 103,
+                               rtol=1e-15)
+    np.testing.assert_allclose(probabilities(m.transition, 5, DirichletPrior.NONE)[0], [0.9, 0.1, 0.0], rtol=1e-15)
     assert np.isnan(probabilities(m.transition, 5, DirichletPrior.NONE)[2]).all()
     tracks = sample_intruder_tracks(m, 50, 10, 1.0, np.random.default_rng(0))
     assert (tracks.rate_bins[:, 0, 0] == 2).any()

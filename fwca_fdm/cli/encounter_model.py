@@ -92,7 +92,8 @@ def add_parsers(sub) -> None:
     p.add_argument("--duration-s", type=float, default=120.0, help=f"track length, whole seconds (1..{MAX_DURATION_S})")
     p.add_argument("--dt-s", type=float, default=1.0, help="integration step, s (1 s / dt a whole number, >= 0.001)")
     p.add_argument("--seed", type=int, default=0, help=f"random seed (0..{MAX_SEED})")
-    p.add_argument("--prior", choices=["bde", "none"], default="bde", help="Dirichlet prior added to the counts")
+    p.add_argument("--prior", choices=["bde", "one", "none"], default="bde",
+                   help="Dirichlet prior added to the counts: 1/(r q) per cell, 1 per cell, or none")
     p.add_argument("--zero-bin", choices=["zero", "uniform"], default="zero",
                    help="value of a rate in the bin straddling 0: exactly 0 (reference) or uniform")
     p.add_argument("--out", help="output folder (default out/encounter_model_<model>)")

@@ -22,10 +22,13 @@ class DirichletPrior(Enum):
     #: the "BDe" prior of the model's authors, 1 / (r_i q_i) per cell: a
     #: configuration never seen draws uniformly; others move by < 1 count in total
     BDE = "bde"
+    #: one pseudo-count per cell (the constant prior of the authors' ``em_sample.m``):
+    #: smooths sparsely counted configurations noticeably
+    ONE = "one"
 
     def pseudo_count(self, r: int, q: int) -> float:
         """Pseudo-count of one cell of a table with ``r`` bins and ``q`` configurations."""
-        return 0.0 if self is DirichletPrior.NONE else 1.0 / (r * q)
+        return {DirichletPrior.NONE: 0.0, DirichletPrior.BDE: 1.0 / (r * q), DirichletPrior.ONE: 1.0}[self]
 
 
 def probabilities(network: Network, i: int, prior: DirichletPrior) -> np.ndarray:
