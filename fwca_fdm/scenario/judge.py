@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from fwca_fdm.errors import InputError
 from fwca_fdm.law.params import LawParams
 
@@ -27,27 +29,86 @@ class Judge:
         Definition 1 of the paper).
     well_clear_m : float, m
         Loss of well clear: separation below this (default R_c^i).
+    nmac_vertical_m : float, m
+        Half-height of the NMAC cylinder: an NMAC needs the horizontal separation below
+        ``nmac_m`` and the vertical one below this at the same time (:func:`nmac_3d`).
+        Default ``inf``: planar judging.
+    well_clear_vertical_m : float, m
+        The same for loss of well clear (default ``inf``), at least ``nmac_vertical_m``.
     """
 
     nmac_m: float
     well_clear_m: float
+    nmac_vertical_m: float = math.inf
+    well_clear_vertical_m: float = math.inf
 
     def __post_init__(self) -> None:
-        for name in ("nmac_m", "well_clear_m"):
+        for name in ("nmac_m", "well_clear_m", "nmac_vertical_m", "well_clear_vertical_m"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise InputError(f"must be a number, got {type(v).__name__}", key=name)
-            if not math.isfinite(v) or not 0.0 < v <= MAX_JUDGE_RADIUS_M:
-                raise InputError(f"must be in (0, {MAX_JUDGE_RADIUS_M:g}] m, got {v}", key=name)
+            unbounded = name.endswith("vertical_m") and v == math.inf
+            if not unbounded and (not math.isfinite(v) or not 0.0 < v <= MAX_JUDGE_RADIUS_M):
+                extra = " or inf (unbounded)" if name.endswith("vertical_m") else ""
+                raise InputError(f"must be in (0, {MAX_JUDGE_RADIUS_M:g}] m{extra}, got {v}", key=name)
             object.__setattr__(self, name, float(v))
         if self.well_clear_m < self.nmac_m:
             raise InputError(f"well_clear_m ({self.well_clear_m} m) must be at least nmac_m "
                              f"({self.nmac_m} m)", key="well_clear_m")
+        if self.well_clear_vertical_m < self.nmac_vertical_m:
+            raise InputError(f"well_clear_vertical_m ({self.well_clear_vertical_m} m) must be at least "
+                             f"nmac_vertical_m ({self.nmac_vertical_m} m)", key="well_clear_vertical_m")
+
+    @property
+    def planar(self) -> bool:
+        """True when both vertical bounds are unbounded (today's horizontal judging)."""
+        return self.nmac_vertical_m == math.inf and self.well_clear_vertical_m == math.inf
 
     @classmethod
     def for_params(cls, params: LawParams, *, nmac_m: float | None = None,
-                   well_clear_m: float | None = None) -> "Judge":
-        """Defaults from the scenario's parameters: ``2 R_s`` and ``R_c^i``."""
+                   well_clear_m: float | None = None, nmac_vertical_m: float | None = None,
+                   well_clear_vertical_m: float | None = None) -> "Judge":
+        """Defaults from the scenario's parameters: ``2 R_s`` and ``R_c^i``; vertically unbounded.
+
+        An unset ``well_clear_vertical_m`` is at least ``nmac_vertical_m`` (like the horizontal pair).
+        """
         nmac = 2.0 * params.r_safe_m if nmac_m is None else nmac_m
         wc = params.r_conflict_in_m if well_clear_m is None else well_clear_m
-        return cls(nmac, max(wc, nmac) if well_clear_m is None else wc)
+        nmac_v = math.inf if nmac_vertical_m is None else nmac_vertical_m
+        wc_v = math.inf if well_clear_vertical_m is None else well_clear_vertical_m
+        return cls(nmac, max(wc, nmac) if well_clear_m is None else wc, nmac_v, wc_v)
+
+
+def _inside(horizontal_sep_m, vertical_sep_m, radius_m: float, half_height_m: float) -> np.ndarray:
+    h = np.asarray(horizontal_sep_m, dtype=float)
+    inside = h < radius_m
+    if half_height_m == math.inf:
+        # unbounded: exactly the planar verdict, whatever the vertical input (even NaN)
+        return inside & np.ones(np.shape(vertical_sep_m), dtype=bool)
+    return inside & (np.abs(np.asarray(vertical_sep_m, dtype=float)) < half_height_m)
+
+
+def nmac_3d(horizontal_sep_m, vertical_sep_m, judge: Judge) -> np.ndarray:
+    """NMAC as a cylinder: horizontal separation below ``nmac_m`` and vertical below ``nmac_vertical_m``.
+
+    Element-wise over samples taken at the same instants, so "at the same time" is the
+    caller's ``.any(axis=time)`` of the result, not a pair of separate minima.
+
+    Parameters
+    ----------
+    horizontal_sep_m : array_like, m, shape (...)
+    vertical_sep_m : array_like, m, shape broadcastable with ``horizontal_sep_m``
+        Signed or absolute altitude difference.
+    judge : Judge
+
+    Returns
+    -------
+    nmac : ndarray of bool, broadcast shape
+        With ``judge.nmac_vertical_m = inf`` exactly ``horizontal_sep_m < nmac_m``.
+    """
+    return _inside(horizontal_sep_m, vertical_sep_m, judge.nmac_m, judge.nmac_vertical_m)
+
+
+def loss_of_well_clear_3d(horizontal_sep_m, vertical_sep_m, judge: Judge) -> np.ndarray:
+    """Loss of well clear as a cylinder (``well_clear_m``, ``well_clear_vertical_m``); as :func:`nmac_3d`."""
+    return _inside(horizontal_sep_m, vertical_sep_m, judge.well_clear_m, judge.well_clear_vertical_m)
