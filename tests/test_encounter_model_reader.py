@@ -10,7 +10,7 @@ from fwca_fdm.errors import InputError
 from fwca_fdm.resources import encounter_models_dir
 from fwca_fdm.scenario.encounter_model.reader import (SECTIONS, Quantity, bundled_models, parse_model,
                                                       read_model)
-from fwca_fdm.scenario.encounter_model.validation import count_marginals, network_marginals
+from fwca_fdm.scenario.encounter_model.validation import count_marginals, network_joint, network_marginals
 from fwca_fdm.scenario.encounter_model.tables import DirichletPrior
 
 BUNDLED = ("glider_v1", "paraglider_v1", "paramotor_v1", "uncor_1200only_fwse_v1p2",
@@ -190,3 +190,25 @@ def test_windows_line_endings_and_blank_lines_are_accepted():
     for x, y in zip(a.initial.counts, b.initial.counts):
         np.testing.assert_array_equal(x, y)
     assert a.resample_rate_per_s == b.resample_rate_per_s
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+def test_transition_blocks_are_read_with_the_files_own_configuration_order(name):
+    # A t+1 rate whose parents are all time-t variables counts its parent configurations on
+    # (nearly) the same data as the initial network, so those counts, indexed first parent
+    # fastest, must reproduce the initial network's joint of the parents; any other reading of
+    # the blocks (last parent fastest) is far off.
+    m = read_model(name)
+    n = len(m.quantities)
+    joint = network_joint(m.initial, DirichletPrior.NONE)
+    checked = 0
+    for _, j in m.temporal_map:
+        parents = m.transition.parents[j]
+        if any(p >= n for p in parents):
+            continue
+        totals = m.transition.counts[j].sum(axis=1) / m.transition.counts[j].sum()
+        marginal = joint.sum(axis=tuple(k for k in range(n) if k not in parents))
+        assert 0.5 * np.abs(marginal.ravel(order="F") - totals).sum() < 0.02
+        assert 0.5 * np.abs(marginal.ravel(order="C") - totals).sum() > 0.5
+        checked += 1
+    assert checked >= 1
