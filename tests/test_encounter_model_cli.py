@@ -51,8 +51,10 @@ def test_sample_writes_tracks_reproducibly(capsys, tmp_path):
     summary = rows(a)
     assert [r["file"] for r in summary] == names[:-1]
     assert float(summary[2]["altitude0_m"]) == pytest.approx(data[0, 3], abs=1e-6)
-    rc, _, _ = run(capsys, "paramotor_v1", "--sample", 2, "--duration-s", 20, "--seed", 8, "--out", a)
+    rc, text, _ = run(capsys, "paramotor_v1", "--sample", 2, "--duration-s", 20, "--seed", 8, "--out", a, "--json")
     assert rc == 0 and not (a / "track_000003.csv").exists()     # its own earlier output is replaced
+    obj = json.loads(text)
+    assert obj["tracks"] == 2 and obj["out"] == str(a) and obj["seed"] == 8 and obj["rejected_draws"] >= 0
 
 
 def test_zero_bin_and_prior_flags(capsys, tmp_path):
@@ -86,6 +88,7 @@ BAD = {
     "points": (["paramotor_v1", "--sample", "10000", "--duration-s", "3600", "--dt-s", "0.5"], "--sample",
                "20,000,000 points"),
     "model": (["no_such_model", "--sample", "2"], "no_such_model", "not a bundled model"),
+    "out_without_sample": (["paramotor_v1"], "--out", "only with --sample"),
     "zero_bin": (["paramotor_v1", "--sample", "2", "--zero-bin", "half"], "encounter-model", "invalid choice"),
 }
 

@@ -59,6 +59,9 @@ def cmd_encounter_model(args) -> int:
     if args.sample is not None and args.sample * (int(args.duration_s) * substeps + 1) > MAX_POINTS:
         raise InputError(f"--sample x (duration / dt + 1) is above {MAX_POINTS:,} points; sample fewer or shorter "
                          "tracks", key="--sample")
+    if args.sample is None and (args.out or args.force):
+        raise InputError("only with --sample (without it the command writes nothing)",
+                         key="--out" if args.out else "--force")
     model = read_model(args.model)
     if args.sample is None:
         summary = _summary(model)
@@ -78,8 +81,13 @@ def cmd_encounter_model(args) -> int:
                                     prior=DirichletPrior(args.prior), zero_bin=ZeroBin(args.zero_bin))
     with output_transaction(out, "encounter_model", force=args.force) as tmp:
         write_tracks_csv(model, tracks, tmp)
+    rejected = int(tracks.attempts.sum()) - len(tracks)
+    if args.json:
+        print(dumps_strict({"model": model.name, "tracks": len(tracks), "duration_s": int(args.duration_s),
+                            "dt_s": args.dt_s, "seed": args.seed, "rejected_draws": rejected, "out": str(out)}))
+        return 0
     print(f"{len(tracks)} tracks of {int(args.duration_s)} s from {model.name} (seed {args.seed}, "
-          f"{int(tracks.attempts.sum()) - len(tracks)} rejected draws) written to {out}/")
+          f"{rejected} rejected draws) written to {out}/")
     return 0
 
 
@@ -97,6 +105,6 @@ def add_parsers(sub) -> None:
     p.add_argument("--zero-bin", choices=["zero", "uniform"], default="zero",
                    help="value of a rate in the bin straddling 0: exactly 0 (reference) or uniform")
     p.add_argument("--out", help="output folder (default out/encounter_model_<model>)")
-    p.add_argument("--json", action="store_true", help="without --sample: print the model as one JSON object")
+    p.add_argument("--json", action="store_true", help="print exactly one JSON object (the model, or what was written)")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.set_defaults(func=cmd_encounter_model)

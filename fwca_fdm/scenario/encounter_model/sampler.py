@@ -396,7 +396,8 @@ def sample_intruder_tracks(model: EncounterModel, n: int, duration_s: float, dt_
     substeps = substeps_of(dt_s)
     tables = Tables(model, prior)
     length = uniforms_per_track(model, n_seconds)
-    streams = [np.random.default_rng(s) for s in rng.integers(0, 2**32, size=(n, 4), dtype=np.uint64)]
+    seeds = rng.integers(0, 2**32, size=(n, 4), dtype=np.uint64)
+    streams: dict = {}  # generators of tracks drawn but not yet accepted (memory: a batch + rejects)
     n_var, k_pts = len(model.quantities), n_seconds * substeps + 1
     res = {"init_b": np.empty((n, n_var), dtype=np.int64), "init_v": np.empty((n, n_var)),
            "rate_b": np.empty((n, n_seconds, 3), dtype=np.int64), "rates": np.empty((n, n_seconds, 3)),
@@ -407,7 +408,8 @@ def sample_intruder_tracks(model: EncounterModel, n: int, duration_s: float, dt_
         still = []
         for start in range(0, pending.size, _BATCH):
             idx = pending[start:start + _BATCH]
-            u = np.stack([streams[i].random(length) for i in idx])
+            gens = [streams.pop(int(i)) if int(i) in streams else np.random.default_rng(seeds[i]) for i in idx]
+            u = np.stack([g.random(length) for g in gens])
             rs = sample_rates(tables, u, n_seconds, zero_bin)
             track = integrate_tracks(rs.initial_values[:, model.index_of(Quantity.AIRSPEED)],
                                      rs.initial_values[:, model.index_of(Quantity.ALTITUDE)], rs.rates, substeps)
@@ -419,6 +421,7 @@ def sample_intruder_tracks(model: EncounterModel, n: int, duration_s: float, dt_
             for c in range(5):
                 res["track"][c, good] = track[c][ok]
             still.append(idx[~ok])
+            streams.update((int(i), g) for i, g, keep in zip(idx, gens, ok) if not keep)
         pending = np.concatenate(still)
         if pending.size and attempts[pending].max() >= MAX_ATTEMPTS:
             raise InputError(f"no track of {n_seconds} s keeps its speed inside the airspeed edges and its altitude "
