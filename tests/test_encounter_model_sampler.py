@@ -252,3 +252,46 @@ def test_sampled_arrays_are_read_only():
     with pytest.raises(ValueError):
         tr.north_m[0, 0] = 1.0
     assert len(tr) == 2 and tr.model_name == "paramotor_v1"
+
+
+def _exact_next(m, prior, current):
+    """P(t+1 bins in RATES order | bins at t), by enumerating the transition network."""
+    import itertools
+
+    n = len(m.quantities)
+    dyn = [dict(m.temporal_map)[m.index_of(q)] for q in RATES]
+    net = m.transition
+    p = np.zeros([net.bins[j] for j in dyn])
+    table = {j: probabilities(net, j, prior) for j in dyn}
+    for combo in itertools.product(*(range(net.bins[j]) for j in dyn)):
+        x = list(current) + [0] * (len(net.labels) - n)
+        for j, b in zip(dyn, combo):
+            x[j] = b
+        prob = 1.0
+        for j in dyn:
+            config = sum(x[q] * s for q, s in zip(net.parents[j], net.strides(j)))
+            prob *= table[j][config, x[j]]
+        p[combo] = prob
+    return p
+
+
+@pytest.mark.parametrize("name", ["uncor_1200only_fwse_v1p2", "glider_v1", "paramotor_v1"])
+def test_one_second_transitions_match_the_transition_counts(name):
+    m = model(name)
+    tables = Tables(m, DirichletPrior.BDE)
+    states = initial_samples(name)
+    state = states[0]                                # a state the model actually produces
+    exact = _exact_next(m, DirichletPrior.BDE, state)
+    assert exact.sum() == pytest.approx(1.0, abs=1e-12)
+    draws = 50_000
+    nxt = sampler.transition_bins(tables, np.tile(state, (draws, 1)), np.random.default_rng(SEED).random((draws, 3)))
+    flat = np.ravel_multi_index(tuple(nxt.T), exact.shape)
+    assert marginal_chi_square(flat, exact.ravel()).p_value > P_ALPHA
+    # the check fails against the transitions of another state (a sampler reading the wrong column)
+    other = next(s for s in states if tuple(s) != tuple(state))
+    assert marginal_chi_square(flat, _exact_next(m, DirichletPrior.BDE, other).ravel()).p_value < 1e-12
+    if any(p >= len(m.quantities) for j in (dict(m.temporal_map)[m.index_of(q)] for q in RATES)
+           for p in m.transition.parents[j]):
+        # ... and against independent rates where a t+1 rate depends on another one
+        independent = np.einsum("i,j,k->ijk", exact.sum((1, 2)), exact.sum((0, 2)), exact.sum((0, 1)))
+        assert marginal_chi_square(flat, independent.ravel()).p_value < 1e-5

@@ -142,8 +142,26 @@ def sample_initial_bins(model: EncounterModel, n: int, rng: np.random.Generator,
     return initial_bins(Tables(model, prior), rng.random((n, len(model.quantities))))
 
 
+def transition_bins(tables: Tables, current: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """One second of the transition network: the t+1 bins of the rates given the bins at t.
+
+    Parameters
+    ----------
+    tables : Tables
+    current : ndarray of int, shape (m, n)
+        Bins of the initial variables at time t.
+    u : ndarray, shape (m, 3)
+        Uniforms, columns in :data:`RATES` order.
+
+    Returns
+    -------
+    bins : ndarray of int64, shape (m, 3)
+        In :data:`RATES` order.
+    """
+    return _transition_bins(tables, current, u, _dynamic_map(tables.model))
+
+
 def _transition_bins(tables: Tables, current: np.ndarray, u: np.ndarray, dyn: list) -> np.ndarray:
-    """t+1 bins of the dynamic rates given the bins at t; ``u`` columns in RATES order."""
     model, net = tables.model, tables.model.transition
     n = current.shape[1]
     x = np.zeros((current.shape[0], len(net.labels)), dtype=np.int64)
