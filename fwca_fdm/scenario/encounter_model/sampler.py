@@ -162,7 +162,7 @@ def transition_bins(tables: Tables, current: np.ndarray, u: np.ndarray) -> np.nd
 
 
 def _transition_bins(tables: Tables, current: np.ndarray, u: np.ndarray, dyn: list) -> np.ndarray:
-    model, net = tables.model, tables.model.transition
+    net = tables.model.transition
     n = current.shape[1]
     x = np.zeros((current.shape[0], len(net.labels)), dtype=np.int64)
     x[:, :n] = current
