@@ -77,8 +77,9 @@ def cmd_encounter_model(args) -> int:
         return 0
     out = Path(args.out) if args.out else Path("out") / safe_component(f"encounter_model_{model.name}", max_len=128)
     check_output_dir(out, "encounter_model", force=args.force)
-    tracks = sample_intruder_tracks(model, args.sample, int(args.duration_s), args.dt_s, np.random.default_rng(args.seed),
-                                    prior=DirichletPrior(args.prior), zero_bin=ZeroBin(args.zero_bin))
+    tracks = sample_intruder_tracks(model, args.sample, int(args.duration_s), args.dt_s,
+                                    np.random.default_rng(args.seed), prior=DirichletPrior(args.prior),
+                                    zero_bin=ZeroBin(args.zero_bin))
     with output_transaction(out, "encounter_model", force=args.force) as tmp:
         write_tracks_csv(model, tracks, tmp)
     rejected = int(tracks.attempts.sum()) - len(tracks)
