@@ -85,7 +85,8 @@ def test_non_finite_state_is_a_failed_run():
     ch = KinematicChunk.from_scenarios(to_scenarios(cfg, sample_chunk(cfg, 0).take(3)))
     speed = ch.speed_mps.copy()
     speed[1, 0] = np.nan
-    out = fly_chunk(replace(ch, speed_mps=speed), cfg.params, get_variant("paper"), 20.0, 80.0)
+    paper = get_variant("paper")
+    out = fly_chunk(replace(ch, speed_mps=speed), paper.effective_params(cfg.params), paper, 20.0, 80.0)
     assert out["outcome"][1] is Outcome.NON_FINITE and "non-finite" in out["reason"][1]
     assert out["flown_s"][1] == pytest.approx(0.1)
     assert out["outcome"][0] is Outcome.OK and out["flown_s"][0] == pytest.approx(20.0)
@@ -179,7 +180,8 @@ def test_non_finite_state_on_polylines_is_a_failed_run(name):
     ch = KinematicChunk.from_scenarios(scs)
     speed = ch.speed_mps.copy()
     speed[1, 2] = np.nan
-    out = fly_chunk(replace(ch, speed_mps=speed), scs[0].params, law, 40.0, scs[0].guidance.l1_m)
+    out = fly_chunk(replace(ch, speed_mps=speed), law.effective_params(scs[0].params), law, 40.0,
+                    scs[0].guidance.l1_m)
     ref = run_batch_reference([scs[0], scs[2]], "kinematic", law)
     assert out["outcome"][1] is Outcome.NON_FINITE and "non-finite" in out["reason"][1]
     assert out["flown_s"][1] == pytest.approx(0.1) and out["danger_time_s"][1] == 0.0

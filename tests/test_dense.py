@@ -26,7 +26,8 @@ from fwca_fdm.sim.dense import (
 from fwca_fdm.sim.kinematic import arc_displacement
 from fwca_fdm.sim.registry import run_scenario
 from fwca_fdm.sim.separation import refine_minimum
-from fwca_fdm.sim.streaming import PairMinima, fine_time_s
+from fwca_fdm.sim.streaming import PairMinima
+from fwca_fdm.sim.timegrid import fine_time_s
 
 
 def _near_rd_swarm(rng, n, params):

@@ -381,9 +381,10 @@ def test_uav_count_is_capped_before_parsing_each_uav():
 
     with pytest.raises(InputError, match="too much work.*pairs"):  # the stored-log path is bounded too
         run_scenario(sc, "kinematic", get_law("paper"))
-    uavs = uavs[:60]  # under the cap, but 60 x 59 / 2 pairs x the fine log is too much work
-    with pytest.raises(InputError, match="too much work.*pairs") as exc:
-        parse_scenario({"duration_s": 500.0, "uav": uavs})
+    uavs = uavs[:60]  # under the cap, but 60 x 59 / 2 pairs x the fine log is too much work...
+    sc = parse_scenario({"duration_s": 500.0, "uav": uavs})  # ...for the stored log; the dense path holds it
+    with pytest.raises(InputError, match="too much work.*pairs.*--dense") as exc:
+        run_scenario(sc, "kinematic", get_law("paper"))
     assert exc.value.key == "uav"
 
 
@@ -636,8 +637,9 @@ def test_dense_scenarios_leave_the_stored_log_and_fdm_bounds_to_the_run():
     uavs = [{"id": f"U{i}", "position_m": [0.0, 100.0 * i], "heading_deg": 0.0,
              "path_m": [[0.0, 100.0 * i], [5000.0, 100.0 * i]]} for i in range(100)]
     data = {"duration_s": 60.0, "uav": uavs}
-    with pytest.raises(InputError, match="pairs"):  # 100 UAVs: the stored-log path is the default
-        parse_scenario(data)
+    with pytest.raises(InputError, match="pairs"):  # 100 UAVs for 60 s: beyond the stored log
+        parse_scenario(data, dense=False)
+    parse_scenario(data)  # path not chosen yet: the dense path holds it (issue 16, bug 4)
     sc = parse_scenario(data, dense=True)  # the dense path streams its metrics
     with pytest.raises(InputError, match="pairs"):  # ...but a run that keeps the log is still bounded
         make_backend("kinematic", sc, get_law("paper"))

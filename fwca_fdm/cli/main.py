@@ -60,7 +60,7 @@ def cmd_run(args) -> int:
                         f"{scenario.name} {args.model}", show)
     from fwca_fdm.sim.dense import DenseOptions, run_dense, use_dense
 
-    if use_dense(scenario, args.model, args.dense):
+    if use_dense(scenario, args.model, args.dense, variant=variant):
         log = None if args.log_interval_s is not None and args.log_interval_s < 0 else args.log_interval_s
         try:
             options = DenseOptions(log_interval_s=log)

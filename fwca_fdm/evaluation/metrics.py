@@ -9,9 +9,9 @@ import numpy as np
 from fwca_fdm.evaluation.lag import fit_first_order_lag
 from fwca_fdm.scenario.judge import Judge
 from fwca_fdm.sim.guidance import cross_track_distance, path_progress
-from fwca_fdm.sim.outcome import Outcome
+from fwca_fdm.sim.judging import judge_run
 from fwca_fdm.sim.result import RunResult
-from fwca_fdm.sim.separation import refine_minimum
+from fwca_fdm.sim.streaming import best_pair, log_separation
 
 _SAT_TOL = 1e-9
 
@@ -22,13 +22,6 @@ def _r(x, nd: int = 4):
         return None
     x = float(x)
     return round(x, nd) if math.isfinite(x) else None
-
-
-def outcome_of(res: RunResult, collision: bool) -> Outcome:
-    """Outcome of a run: a failure if the model failed, else by separation."""
-    if res.failure is not None:
-        return res.failure
-    return Outcome.LOSS_OF_SEPARATION if collision else Outcome.OK
 
 
 def track_rate_rps(pos_ctrl_m: np.ndarray, period_s: float) -> np.ndarray:
@@ -75,23 +68,18 @@ def compute_metrics(res: RunResult, judge: Judge | None = None) -> dict:
     dt_fine = float(t[1] - t[0]) if len(t) > 1 else p.control_period_s
     pairs = {}
     min_sep, min_pair, t_min = math.inf, None, None
-    below_any = np.zeros(len(t), dtype=bool)
+    below_any = 0
     if n >= 2:
-        sep = res.separations_m()
-        for i in range(n):
-            for j in range(i + 1, n):
-                s = sep[:, i, j]
-                d_min, t_at = refine_minimum(t, res.pos_m[:, i] - res.pos_m[:, j], int(np.argmin(s)))
-                below = s < two_rs
-                below_any |= below
-                pairs[f"{res.ids[i]}-{res.ids[j]}"] = {
-                    "min_separation_m": _r(d_min), "time_s": _r(t_at, 3),
-                    "time_below_2rs_s": _r(below.sum() * dt_fine, 3)}
-                if d_min < min_sep:
-                    min_sep, min_pair, t_min = d_min, [res.ids[i], res.ids[j]], t_at
-    collision = bool(min_sep < two_rs)
-    well_clear_lost = bool(min_sep < judge.well_clear_m)
-    outcome = outcome_of(res, collision)
+        sep = log_separation(t, res.pos_m, two_rs)
+        below_any = sep.below_any
+        for i, j, d_min, t_at, below in zip(sep.i, sep.j, sep.distance_m, sep.time_s, sep.below_pair):
+            pairs[f"{res.ids[i]}-{res.ids[j]}"] = {
+                "min_separation_m": _r(d_min), "time_s": _r(t_at, 3), "time_below_2rs_s": _r(below * dt_fine, 3)}
+        d_best, t_best, (bi, bj) = best_pair(sep.i, sep.j, sep.distance_m, sep.time_s)
+        if bi >= 0:
+            min_sep, min_pair, t_min = d_best, [res.ids[bi], res.ids[bj]], t_best
+    verdict = judge_run(min_sep, judge, res.failure)
+    collision, well_clear_lost, outcome = verdict.nmac, verdict.well_clear_lost, verdict.outcome
     period = p.control_period_s
     n_sub = (len(t) - 1) // len(res.t_ctrl_s) if len(res.t_ctrl_s) else 0
     uav = {}
@@ -136,7 +124,7 @@ def compute_metrics(res: RunResult, judge: Judge | None = None) -> dict:
         "collision": collision,
         "well_clear_lost": well_clear_lost,
         "judge": {"nmac_m": _r(judge.nmac_m, 6), "well_clear_m": _r(judge.well_clear_m, 6)},
-        "time_below_2rs_s": _r(below_any.sum() * dt_fine, 3),
+        "time_below_2rs_s": _r(below_any * dt_fine, 3),
         "r_c_bound_m": _r(res.r_c_bound_m),
         "params": {k: _r(v, 6) for k, v in asdict(p).items()},
         "pairs": pairs,

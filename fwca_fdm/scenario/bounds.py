@@ -58,8 +58,18 @@ DENSE_AUTO_N = 200
 MAX_DENSE_CONTROL_STEP_UAVS = 200_000_000
 
 # --------------------------------------------------------------------------- work
-#: rate of the fine position log (the simulator's default), Hz
+#: rate of the fine position log of every simulator path, Hz (the one definition: sim/timegrid.py reads it)
 LOG_RATE_HZ = 100.0
+
+
+def periods_in(duration_s: float, control_period_s: float) -> int:
+    """Control periods in a run of ``duration_s`` (at least one)."""
+    return max(1, int(round(duration_s / control_period_s)))
+
+
+def log_samples_per_period(control_period_s: float, log_rate_hz: float = LOG_RATE_HZ) -> int:
+    """Fine-log samples per control period at ``log_rate_hz`` (at least one)."""
+    return max(1, int(round(control_period_s * log_rate_hz)))
 #: control periods x UAVs
 MAX_CONTROL_STEP_UAVS = 2_000_000
 #: fine-log samples x UAVs (memory of the log, rows of trajectory.csv)
@@ -133,31 +143,16 @@ def name_from_stem(stem: str) -> str:
     return s[:64]
 
 
-def check_work(*, duration_s: float, control_period_s: float, n_uav: int, fdm_rate_hz: float,
-               stored_log: bool | None = None, fdm: bool = True) -> None:
-    """Refuse a scenario whose run would exceed a work limit, naming the key that causes it.
+def work_excess(*, duration_s: float, control_period_s: float, n_uav: int, fdm_rate_hz: float,
+                stored_log: bool | None, fdm: bool = True) -> InputError | None:
+    """The first work limit a run would exceed, as the error to raise (None when all hold).
 
-    The stored-log limits (every 10 ms sample of every UAV and pair kept) apply to a scenario
-    of at most :data:`DENSE_AUTO_N` UAVs at parse time; a larger one may fly the dense path,
-    so the simulator that keeps the whole log checks them again (``stored_log=True``) before
-    it starts. ``stored_log=None``: decide by the UAV count. ``fdm=False`` leaves out the FDM
-    bound (a scenario that will fly the kinematic dense path; an FDM run checks it again).
-
-    Parameters
-    ----------
-    duration_s, control_period_s : float, s
-    n_uav : int
-    fdm_rate_hz : float, Hz
-
-    Raises
-    ------
-    InputError
-        Key ``params.control_period_s`` / ``fdm.rate_hz`` when the rate is
-        above its default, ``uav`` when more than a few UAVs are the cause,
-        else ``duration_s``.
+    ``stored_log=True``: the bounds of the path that keeps every 10 ms sample of every UAV and
+    pair (the reference simulator); ``False``: the dense path's (streaming metrics); ``None``:
+    neither. ``fdm``: the FDM-step bound too. Arguments as :func:`check_work`.
     """
-    steps = max(1, round(duration_s / control_period_s))
-    n_sub = max(1, round(control_period_s * LOG_RATE_HZ))
+    steps = periods_in(duration_s, control_period_s)
+    n_sub = log_samples_per_period(control_period_s)
     samples = steps * n_sub
     pairs = n_uav * (n_uav - 1) // 2
 
@@ -166,24 +161,72 @@ def check_work(*, duration_s: float, control_period_s: float, n_uav: int, fdm_ra
             return rate_key
         return "uav" if n_uav > 8 else "duration_s"
 
-    if stored_log is None:
-        stored_log = n_uav <= DENSE_AUTO_N
     rate_key = "params.control_period_s" if control_period_s < 0.1 else None
     fdm_work = (duration_s * fdm_rate_hz * n_uav, MAX_FDM_STEP_UAVS,
            f"{duration_s:g} s x {fdm_rate_hz:g} Hz FDM steps x {n_uav} UAVs",
            "fdm.rate_hz" if fdm_rate_hz > 120.0 else None)
+    checks = []
     if stored_log:
         checks = [
             (steps * n_uav, MAX_CONTROL_STEP_UAVS, f"{steps} control periods x {n_uav} UAVs", rate_key),
             (samples * n_uav, MAX_LOG_SAMPLES, f"{samples} logged samples x {n_uav} UAVs", None),
             (samples * pairs, MAX_LOG_PAIR_SAMPLES, f"{samples} logged samples x {pairs} UAV pairs", None),
         ]
-    else:
+    elif stored_log is False:
         checks = [(steps * n_uav, MAX_DENSE_CONTROL_STEP_UAVS,
                    f"{steps} control periods x {n_uav} UAVs (dense path)", rate_key)]
     if fdm:
         checks.append(fdm_work)
     for work, limit, what, rate_key in checks:
         if work > limit:
-            raise InputError(f"too much work: {what} = {work:.3g}, above the limit {limit:.3g} "
-                             "(docs/scenarios.md, work bounds)", key=key_for(rate_key))
+            return InputError(f"too much work: {what} = {work:.3g}, above the limit {limit:.3g} "
+                              "(docs/scenarios.md, work bounds)", key=key_for(rate_key))
+    return None
+
+
+#: what a refusal of the stored-log path adds when the dense path holds the run
+DENSE_HINT = ("; the dense path holds it (fwca run --dense: kinematic model, perfect broadcast, L1 guidance, "
+              "the paper's law or a variant)")
+
+
+def check_work(*, duration_s: float, control_period_s: float, n_uav: int, fdm_rate_hz: float,
+               stored_log: bool | None = None, fdm: bool = True, dense_hint: bool = True) -> None:
+    """Refuse a scenario whose run would exceed a work limit, naming the key that causes it.
+
+    The path is picked by the work, not by the UAV count: ``stored_log=None`` (a scenario read
+    before its path is known) refuses only a run that neither the stored log nor the dense path
+    (:data:`MAX_DENSE_CONTROL_STEP_UAVS`) can hold; the simulator that keeps the whole log checks
+    again (``stored_log=True``) before it starts, and its refusal names ``--dense`` when the dense
+    path would hold the run. ``stored_log=False``: the dense path's bound only. ``fdm=False``
+    leaves out the FDM bound (a scenario that will fly the kinematic dense path; an FDM run
+    checks it again).
+
+    Parameters
+    ----------
+    duration_s, control_period_s : float, s
+    n_uav : int
+    fdm_rate_hz : float, Hz
+    dense_hint : bool
+        Name ``--dense`` in a stored-log refusal when the dense path holds the work (False for a
+        run the dense path cannot fly: the FDM model, a degraded broadcast, a baseline).
+
+    Raises
+    ------
+    InputError
+        Key ``params.control_period_s`` / ``fdm.rate_hz`` when the rate is
+        above its default, ``uav`` when more than a few UAVs are the cause,
+        else ``duration_s``.
+    """
+    size = dict(duration_s=duration_s, control_period_s=control_period_s, n_uav=n_uav, fdm_rate_hz=fdm_rate_hz)
+    if stored_log is False:
+        if (err := work_excess(**size, stored_log=False, fdm=fdm)) is not None:
+            raise err
+        return
+    fdm_err = work_excess(**size, stored_log=None, fdm=True) if fdm else None
+    if (err := work_excess(**size, stored_log=True, fdm=False)) is not None:
+        dense_holds = work_excess(**size, stored_log=False, fdm=False) is None
+        # with the path still open, a run the dense path holds flies there (or is refused there, naming why)
+        if not (stored_log is None and dense_holds and fdm_err is None):
+            raise InputError(err.problem + (DENSE_HINT if dense_holds and dense_hint else ""), key=err.key)
+    if fdm_err is not None:
+        raise fdm_err

@@ -585,7 +585,8 @@ def parse_scenario(data: dict, *, name: str = "scenario", source: str = "", dens
 
     ``dense``: the scenario will fly the dense path (streaming metrics), so the stored-log and
     FDM work bounds are left to the run that needs them (:func:`fwca_fdm.sim.registry.make_backend`);
-    ``None``: dense above :data:`~fwca_fdm.scenario.bounds.DENSE_AUTO_N` UAVs, as ``fwca run`` decides.
+    ``None``: the path is not known yet (``fwca run`` picks it by the work): refused only when
+    neither the stored-log path nor the dense path holds the run.
 
     Raises
     ------
@@ -639,9 +640,10 @@ def parse_scenario(data: dict, *, name: str = "scenario", source: str = "", dens
         raise InputError(f"must be at least one control period (params.control_period_s = "
                          f"{params.control_period_s:g} s), got {duration:g} s", key="duration_s")
     fdm = _fdm(_table(data.get("fdm", {}), "fdm"))
-    stored = len(uavs) <= B.DENSE_AUTO_N if dense is None else not dense
+    # the path is not known yet (None): refused only when no path holds the run (bounds.check_work)
+    stored = (None if len(uavs) <= B.DENSE_AUTO_N else False) if dense is None else not dense
     B.check_work(duration_s=duration, control_period_s=params.control_period_s, n_uav=len(uavs),
-                 fdm_rate_hz=fdm.rate_hz, stored_log=stored, fdm=stored)
+                 fdm_rate_hz=fdm.rate_hz, stored_log=stored, fdm=stored is not False)
     return Scenario(
         name=_name(data["name"], "name") if "name" in data else B.name_from_stem(name),
         description=desc,

@@ -21,6 +21,7 @@ from fwca_fdm.sim.guidance import PathSet, advance_segments, l1_command
 from fwca_fdm.sim.mpc import MpcGuidance
 from fwca_fdm.sim.outcome import Outcome
 from fwca_fdm.sim.result import RunResult
+from fwca_fdm.sim.timegrid import LOG_RATE_HZ, TimeGrid
 
 
 @dataclass(frozen=True)
@@ -151,14 +152,14 @@ class Simulator:
         separation minimum between control samples is not missed.
     """
 
-    def __init__(self, scenario: Scenario, backend: Backend, variant: Law, *, log_rate_hz: float = 100.0):
+    def __init__(self, scenario: Scenario, backend: Backend, variant: Law, *, log_rate_hz: float = LOG_RATE_HZ):
         self.scenario = scenario
         self.backend = backend
         self.variant = variant
         self.params = flown_params(scenario, variant)
         period = self.params.control_period_s
-        self.n_sub = max(1, int(round(period * log_rate_hz)))
-        self.n_periods = int(round(scenario.duration_s / period))
+        self.grid = TimeGrid.of(scenario.duration_s, period, log_rate_hz)
+        self.n_sub, self.n_periods = self.grid.n_sub, self.grid.n_periods
         self.paths = PathSet.from_lists([u.path_m for u in scenario.uavs])
         self.comms = Broadcast(scenario.n, scenario.comms, period, np.random.default_rng(scenario.seed))
         self.law_state = variant.initial_state(scenario.n)
@@ -222,9 +223,8 @@ class Simulator:
             self.outcome = failed if failed is not None else Outcome.NON_FINITE
             self.reason = reason or bad
             return
-        t0 = self.t_s
+        self._t.extend(self.grid.block_s(self.k))
         self.k += 1
-        self._t.extend(t0 + period * np.arange(1, self.n_sub + 1) / self.n_sub)
         self._pos.append(log.sub_pos_m)
         self._psi.append(log.sub_psi_rad)
         for key, val in (("omega_cmd", dec.omega_cmd_rps), ("omega_raw", dec.omega_raw_rps),

@@ -18,11 +18,10 @@ from fwca_fdm.law.interface import Law
 from fwca_fdm.scenario.schema import Scenario
 from fwca_fdm.sim import batch_kinematic
 from fwca_fdm.sim.flown import flown_params
-from fwca_fdm.sim.guidance import cross_track_distance
 from fwca_fdm.sim.outcome import Outcome
 from fwca_fdm.sim.registry import run_scenario
 from fwca_fdm.sim.result import RunResult
-from fwca_fdm.sim.separation import refine_minimum
+from fwca_fdm.sim.streaming import best_pair, log_separation, max_deviation_m
 
 
 @dataclass(frozen=True)
@@ -67,13 +66,9 @@ def summarise_run(res: RunResult) -> dict:
     n = res.n
     best = (np.inf, np.nan, (-1, -1))
     if n >= 2 and len(res.t_s) > 0:
-        sep = res.separations_m()
-        for i in range(n):
-            for j in range(i + 1, n):
-                d, t = refine_minimum(res.t_s, res.pos_m[:, i] - res.pos_m[:, j], int(np.argmin(sep[:, i, j])))
-                if d < best[0]:
-                    best = (d, t, (i, j))
-    dev = max((float(cross_track_distance(res.pos_m[:, i], res.paths[i]).max()) for i in range(n)), default=0.0)
+        sep = log_separation(res.t_s, res.pos_m)
+        best = best_pair(sep.i, sep.j, sep.distance_m, sep.time_s)
+    dev = max((float(x) for x in max_deviation_m(res.pos_m, res.paths)), default=0.0)
     failure = res.failure
     return {
         "min_separation_m": float(best[0]),
@@ -164,16 +159,14 @@ def run_batch(scenarios: Sequence[Scenario], model: str, variant: Law) -> BatchR
     rest = []
     for idx, sc in enumerate(scenarios):
         if batch_kinematic.supports(sc):
-            groups.setdefault(batch_kinematic.homogeneity_key(sc), []).append(idx)
+            groups.setdefault(batch_kinematic.homogeneity_key(sc, variant), []).append(idx)
         else:
             rest.append(idx)
     parts = []
-    for idx in groups.values():
-        first = scenarios[idx[0]]
+    for (_, params, duration_s, l1_m), idx in groups.items():
         chunk = batch_kinematic.KinematicChunk.from_scenarios([scenarios[i] for i in idx])
         parts.append((np.array(idx), _fields_to_result(batch_kinematic.fly_chunk(
-            chunk, flown_params(first, variant), variant, first.duration_s, first.guidance.l1_m,
-            params_flown=True))))
+            chunk, params, variant, duration_s, l1_m))))
     if rest:
         parts.append((np.array(rest), run_batch_reference([scenarios[i] for i in rest], model, variant)))
     return _concat_in_order(parts, len(scenarios))

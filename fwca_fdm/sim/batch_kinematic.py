@@ -27,12 +27,12 @@ from fwca_fdm.law.interface import Law
 from fwca_fdm.law.params import LawParams
 from fwca_fdm.law.variants import Variant
 from fwca_fdm.scenario.schema import Scenario
-from fwca_fdm.sim.guidance import PathSet, advance_segments, l1_command
-from fwca_fdm.sim.kinematic import arc_displacement
+from fwca_fdm.sim.guidance import PathSet, advance_segments, cross_track_m, l1_command, l1_command_line
+from fwca_fdm.sim.flown import flown_params
+from fwca_fdm.sim.kinematic import arc_samples
 from fwca_fdm.sim.outcome import Outcome
-
-#: logging rate of the reference simulator that the sub-sampling reproduces, Hz
-LOG_RATE_HZ = 100.0
+from fwca_fdm.sim.separation import norm2, refine_minima
+from fwca_fdm.sim.timegrid import LOG_RATE_HZ, TimeGrid
 
 
 @dataclass(frozen=True)
@@ -81,9 +81,15 @@ class KinematicChunk:
                    np.array([sc.speeds_mps() for sc in scenarios]).reshape(e, n), pts, npts)
 
 
-def homogeneity_key(scenario: Scenario) -> tuple:
-    """Scenarios with the same key can fly in one vectorised chunk."""
-    return (scenario.n, scenario.params, scenario.duration_s, scenario.guidance.l1_m)
+def homogeneity_key(scenario: Scenario, law: Law) -> tuple:
+    """Scenarios with the same key can fly in one vectorised chunk.
+
+    The key holds the parameters the law *flies* with on this scenario
+    (:func:`~fwca_fdm.sim.flown.flown_params`), not the scenario's: for the ``rc_lag``
+    variants they depend on the aircraft, so two scenarios of equal ``[params]`` on
+    different aircraft fly apart.
+    """
+    return (scenario.n, flown_params(scenario, law), scenario.duration_s, scenario.guidance.l1_m)
 
 
 def supports(scenario: Scenario) -> bool:
@@ -164,77 +170,25 @@ def _law_idle(variant: Variant) -> bool:
     return not variant.avoidance
 
 
-def _l1_straight(pos_m, vel_mps, start_m, direction, l1_m: float, omega_max_rps: float):
-    """:func:`~fwca_fdm.sim.guidance.l1_command` for one-segment paths, the same operations without the
-    segment bookkeeping (the target is always on the only segment, extended), shape (N,)."""
-    along = np.einsum("nk,nk->n", pos_m - start_m, direction)
-    s_target = np.maximum(along, 0.0) + l1_m
-    los = start_m + direction * s_target[:, None] - pos_m
-    speed = np.linalg.norm(vel_mps, axis=-1)
-    cross = vel_mps[:, 0] * los[:, 1] - vel_mps[:, 1] * los[:, 0]
-    eta = np.arctan2(cross, np.einsum("nk,nk->n", vel_mps, los))
-    dist = np.maximum(np.linalg.norm(los, axis=-1), 1e-6)
-    omega = np.where(np.abs(eta) < np.pi / 2.0, 2.0 * speed * np.sin(eta) / dist, np.sign(eta) * omega_max_rps)
-    return np.clip(omega, -omega_max_rps, omega_max_rps)
-
-
-def _norm2(v: np.ndarray) -> np.ndarray:
-    """``|v|`` over a last axis of length 2; the same sum of squares as ``np.linalg.norm``, faster."""
-    x, y = v[..., 0], v[..., 1]
-    return np.sqrt(x * x + y * y)
-
-
-def _cross_track(sub_pos, start, direction, length, last_col):
-    """Distance of positions to each UAV's polyline (last segment extended), m.
-
-    Mirrors :func:`~fwca_fdm.sim.guidance.cross_track_distance` on padded paths.
+def _cross_track(pos, feet, rows=None):
+    """:func:`~fwca_fdm.sim.guidance.cross_track_m` of working rows, m.
 
     Parameters
     ----------
-    sub_pos : ndarray, m, shape (S, N, 2)
-    start, direction : ndarray, shape (N, k-1, 2)
-        Segment starts and (unnormalised) segment vectors.
-    length : ndarray, m, shape (N, k-1)
-    last_col : ndarray of bool, shape (N, k-1)
-        The real last segment of each path (its foot parameter is not capped at 1).
+    pos : ndarray, m, shape (S, R, n, 2)
+    feet : tuple of ndarray, shape (W, n, k-1, ...)
+        The working set's :attr:`~fwca_fdm.sim.guidance.PathSet.feet`.
+    rows : ndarray of int, shape (R,), or None
+        Working rows of ``pos`` (None: all).
 
     Returns
     -------
-    dist_m : ndarray, m, shape (S, N)
+    dist_m : ndarray, m, shape (S, R, n)
     """
-    rel = sub_pos[:, :, None, :] - start[None]
-    t = np.einsum("snkc,nkc->snk", rel, direction) / np.maximum(length ** 2, 1e-12)[None]
-    t = np.clip(t, 0.0, np.where(last_col, np.inf, 1.0)[None])
-    foot = rel - t[..., None] * direction[None]
-    return _norm2(foot).min(axis=-1)
-
-
-def _cross_track_straight(pos, start, vec, len2):
-    """:func:`_cross_track` for one-segment paths (a ray from ``start`` along ``vec``), m, shape (N,)."""
-    rx, ry = pos[:, 0] - start[:, 0], pos[:, 1] - start[:, 1]
-    t = np.maximum((rx * vec[:, 0] + ry * vec[:, 1]) / len2, 0.0)
-    fx, fy = rx - t * vec[:, 0], ry - t * vec[:, 1]
-    return np.sqrt(fx * fx + fy * fy)
-
-
-def _refine(rel_prev, has_prev, rel_at, rel_next, has_next, t_prev, t_at, t_next):
-    """Vectorised :func:`~fwca_fdm.sim.separation.refine_minimum` around the sampled minimum.
-
-    All arrays have shape (M, 2) for vectors and (M,) otherwise; returns (distance_m, time_s).
-    """
-    best_d = _norm2(rel_at)
-    best_t = t_at.copy()
-    for p0, p1, ok, ta, tb in ((rel_prev, rel_at, has_prev, t_prev, t_at),
-                               (rel_at, rel_next, has_next, t_at, t_next)):
-        d = p1 - p0
-        dd = np.einsum("mk,mk->m", d, d)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            s = np.where(dd == 0.0, 0.0, np.minimum(1.0, np.maximum(0.0, -np.einsum("mk,mk->m", p0, d) / dd)))
-        dist = _norm2(p0 + s[:, None] * d)
-        better = ok & (dist < best_d)
-        best_d = np.where(better, dist, best_d)
-        best_t = np.where(better, ta + s * (tb - ta), best_t)
-    return best_d, best_t
+    s_, r, n = pos.shape[:3]
+    parts = [f if rows is None else f[rows] for f in feet]
+    flat = [f.reshape((r * n,) + f.shape[2:]) for f in parts]
+    return cross_track_m(pos.reshape(s_, r * n, 2), *flat).reshape(s_, r, n)
 
 
 class _StreamingMinimum:
@@ -247,7 +201,7 @@ class _StreamingMinimum:
 
     def __init__(self, rel0: np.ndarray):
         shape = rel0.shape[:-1]
-        self.best = _norm2(rel0)
+        self.best = norm2(rel0)
         self.t_at = np.zeros(shape)
         self.rel_at, self.rel_prev, self.rel_next = rel0.copy(), np.zeros_like(rel0), np.zeros_like(rel0)
         self.t_prev, self.t_next = np.zeros(shape), np.zeros(shape)
@@ -273,7 +227,7 @@ class _StreamingMinimum:
             Encounters still flying.
         """
         n_sub = rel.shape[0]
-        sep = _norm2(rel)
+        sep = norm2(rel)
         pending = self.pending[rows]
         fill = pending & live
         rel_next = np.where(fill[..., None], rel[0], self.rel_next[rows])
@@ -325,7 +279,7 @@ class _StreamingMinimum:
         """Refined minimum distance and time per (encounter, pair)."""
         shape = self.best.shape
         flat = lambda a: a.reshape(-1, *a.shape[len(shape):])
-        d, t = _refine(flat(self.rel_prev), flat(self.has_prev), flat(self.rel_at), flat(self.rel_next),
+        d, t = refine_minima(flat(self.rel_prev), flat(self.has_prev), flat(self.rel_at), flat(self.rel_next),
                        flat(self.has_next), flat(self.t_prev), flat(self.t_at), flat(self.t_next))
         return d.reshape(shape), t.reshape(shape)
 
@@ -337,7 +291,7 @@ def _fill_prev(smin: _StreamingMinimum, ids, mask, prev, iu, ju, tau, n_sub: int
     """
     pos, psi, omega, speed, t_block = prev
     rows = np.flatnonzero(mask.any(axis=1))
-    p = pos[rows] + arc_displacement(psi[rows], omega[rows], speed[rows], tau[n_sub - 2])
+    p = arc_samples(pos[rows], psi[rows], omega[rows], speed[rows], tau[n_sub - 2:n_sub - 1])[0][0]
     rel = p[:, iu] - p[:, ju]
     m = mask[rows]
     g = ids[rows]
@@ -382,7 +336,7 @@ def _recovered(w: dict, pos, psi, max_dev, floor_m, l1_m: float, t_rem_s: float,
     v = w["speed"][..., None] * d
     v0 = v[:, iu] - v[:, ju]
     apart = (r0[..., 0] * v0[..., 0] + r0[..., 1] * v0[..., 1]) > 0.0
-    margin = _norm2(r0) - amp[:, iu] - amp[:, ju] - lag[:, iu] - lag[:, ju]
+    margin = norm2(r0) - amp[:, iu] - amp[:, ju] - lag[:, iu] - lag[:, ju]
     pair_ok = apart & (margin >= floor_m + 1.0)
     return uav_ok.all(axis=1) & pair_ok.all(axis=1)
 
@@ -392,7 +346,7 @@ _RETIRE_EVERY = 10
 
 
 def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: float, l1_m: float,
-              *, log_rate_hz: float = LOG_RATE_HZ, params_flown: bool = False) -> dict:
+              *, log_rate_hz: float = LOG_RATE_HZ) -> dict:
     """Fly E encounters at once in the kinematic model with perfect broadcast.
 
     Work is skipped only where it cannot change a result (beyond rounding):
@@ -420,9 +374,8 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
     ----------
     chunk : KinematicChunk
     params : LawParams
-        The scenarios' parameters (the law's effective ones are derived here), or with
-        ``params_flown`` the ones the law flies with already
-        (:func:`fwca_fdm.sim.flown.flown_params`, which the ``rc_lag`` variants need).
+        The parameters the law flies with on every encounter of the chunk
+        (:func:`fwca_fdm.sim.flown.flown_params`; the first element of :func:`homogeneity_key`).
     law : Law
         A variant of the paper's law or any law whose ``decide`` broadcasts over a leading
         encounter axis (the interface's promise), e.g. the baselines.
@@ -437,18 +390,14 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
     fields : dict of str -> ndarray, shape (E, ...)
         The :class:`~fwca_fdm.sim.batch.BatchResult` fields.
     """
-    if not params_flown:
-        params = law.effective_params(params)
     e, n = chunk.shape
-    period = params.control_period_s
-    n_sub = max(1, int(round(period * log_rate_hz)))
-    n_periods = int(round(duration_s / period))
+    grid = TimeGrid.of(duration_s, params.control_period_s, log_rate_hz)
+    period, n_sub, n_periods = grid.period_s, grid.n_sub, grid.n_periods
     wmax = params.omega_max_rps
     iu, ju = np.triu_indices(n, 1)
     eye = ~np.eye(n, dtype=bool)
-    tau = period * np.arange(1, n_sub + 1) / n_sub
-    tau_end = tau[-1]
-    t_final = (n_periods - 1) * period + tau_end
+    tau = grid.tau_s
+    t_final = grid.end_s
     # Beyond this range (with a small margin for rounding) the paper's law is not consulted.
     r_law = _law_reach_m(params) * (1.0 + 1e-9) + 1e-9
     paper = skips_law(law)
@@ -457,10 +406,7 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
     law_state = None if paper else law.initial_state(n, (e,))
 
     paths = PathSet(chunk.path_points_m.reshape(e * n, -1, 2), chunk.path_n_points.reshape(e * n))
-    seg_start = paths.points_m[:, :-1]
-    seg_vec = paths.points_m[:, 1:] - seg_start
-    seg_len = np.linalg.norm(seg_vec, axis=-1)
-    last_col = np.arange(seg_vec.shape[1])[None, :] == (paths.n_segments - 1)[:, None]
+    feet = tuple(f.reshape((e, n) + f.shape[1:]) for f in paths.feet)
     one_segment = bool((paths.n_segments == 1).all())
     seg_idx = np.zeros(e * n, dtype=int)
 
@@ -474,15 +420,14 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
         "last": np.zeros((e, n)),
         "l1_start": paths.segments()[0][:, 0].reshape(e, n, 2),
         "l1_dir": paths.segments()[1][:, 0].reshape(e, n, 2),
-        "seg_start": seg_start[:, 0].reshape(e, n, 2),
-        "seg_vec": seg_vec[:, 0].reshape(e, n, 2),
-        "seg_len2": np.maximum(seg_len[:, 0] ** 2, 1e-12).reshape(e, n),
+        "seg_start": feet[0][:, :, 0],
+        "feet": feet,
     }
     w["pair_speed"] = w["speed"][:, iu] + w["speed"][:, ju]
     w["vel"] = w["speed"][..., None] * np.stack([np.cos(w["psi"]), np.sin(w["psi"])], axis=-1)
     w["rel"] = w["pos"][:, iu] - w["pos"][:, ju]
-    w["sep"] = _norm2(w["rel"])
-    dev0 = _cross_track(w["pos"].reshape(1, e * n, 2), seg_start, seg_vec, seg_len, last_col)[0].reshape(e, n)
+    w["sep"] = norm2(w["rel"])
+    dev0 = _cross_track(w["pos"][None], feet)[0]
     w["dev"] = dev0
     smin = _StreamingMinimum(w["rel"])
     missing = np.zeros(smin.best.shape, dtype=bool)
@@ -500,8 +445,8 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
         pos, psi, speed, vel = w["pos"], w["psi"], w["speed"], w["vel"]
         flat_pos, flat_vel = pos.reshape(nw * n, 2), vel.reshape(nw * n, 2)
         if one_segment:
-            omega_nom = _l1_straight(flat_pos, flat_vel, w["l1_start"].reshape(nw * n, 2),
-                                     w["l1_dir"].reshape(nw * n, 2), l1_m, wmax).reshape(nw, n)
+            omega_nom = l1_command_line(flat_pos, flat_vel, w["l1_start"].reshape(nw * n, 2),
+                                        w["l1_dir"].reshape(nw * n, 2), l1_m, wmax).reshape(nw, n)
         else:
             seg_idx = advance_segments(flat_pos, seg_idx, paths)
             omega_nom = l1_command(flat_pos, flat_vel, seg_idx, paths, l1_m, wmax).reshape(nw, n)
@@ -523,12 +468,11 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
                 w["last"][act] = dec.state.last_emergency_rps
                 n_danger[act] = np.asarray(dec.danger).sum(axis=-1)
 
-        new_pos = pos + arc_displacement(psi, omega, speed, tau_end)
-        new_psi = np.mod(psi + omega * tau_end, 2.0 * np.pi)
+        new_pos, new_psi = (a[0] for a in arc_samples(pos, psi, omega, speed, tau[-1:]))
         new_vel = speed[..., None] * np.stack([np.cos(new_psi), np.sin(new_psi)], axis=-1)
-        t_block = k * period + tau
+        t_block = grid.block_s(k)
         new_rel = new_pos[:, iu] - new_pos[:, ju]
-        new_sep = _norm2(new_rel)
+        new_sep = norm2(new_rel)
         lower = 0.5 * (w["sep"] + new_sep - w["pair_speed"] * period) - 1e-9
         live2 = live[:, None]
         v_rel = new_vel[:, iu] - new_vel[:, ju]
@@ -545,9 +489,7 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
         best, pending = smin.best[ids], smin.pending[ids]
         need = ((((lower < best) | pending) & ~mono) & live2).any(axis=1)
         if one_segment:
-            new_dev = _cross_track_straight(new_pos.reshape(nw * n, 2), w["seg_start"].reshape(nw * n, 2),
-                                            w["seg_vec"].reshape(nw * n, 2), w["seg_len2"].reshape(nw * n)
-                                            ).reshape(nw, n)
+            new_dev = _cross_track(new_pos[None], w["feet"])[0]
             bound = np.maximum(w["dev"], new_dev) + speed * np.abs(omega) * period ** 2 / 8.0
             md = np.where(live, np.maximum(max_dev[ids], new_dev.max(axis=1)), max_dev[ids])
             max_dev[ids] = md
@@ -559,22 +501,12 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
         rows = np.flatnonzero(need | need_dev)
         processed = np.zeros(nw, dtype=bool)
         if len(rows):
-            sub_pos = pos[rows][None] + arc_displacement(psi[rows][None], omega[rows][None], speed[rows][None],
-                                                         tau[:, None, None])
+            sub_pos = arc_samples(pos[rows], psi[rows], omega[rows], speed[rows], tau)[0]
             if need[rows].any():
                 updated[rows] = smin.update(ids[rows], sub_pos[:, :, iu] - sub_pos[:, :, ju], w["rel"][rows],
                                             t_block, t_before, live2[rows])
                 processed[rows] = True
-            if one_segment:
-                fr = len(rows) * n
-                dev = _cross_track_straight(sub_pos.reshape(n_sub * fr, 2),
-                                            np.tile(w["seg_start"][rows].reshape(fr, 2), (n_sub, 1)),
-                                            np.tile(w["seg_vec"][rows].reshape(fr, 2), (n_sub, 1)),
-                                            np.tile(w["seg_len2"][rows].reshape(fr), n_sub))
-            else:
-                flat_rows = np.repeat(rows * n, n) + np.tile(np.arange(n), len(rows))
-                dev = _cross_track(sub_pos.reshape(n_sub, len(rows) * n, 2), seg_start[flat_rows],
-                                   seg_vec[flat_rows], seg_len[flat_rows], last_col[flat_rows])
+            dev = _cross_track(sub_pos, w["feet"], rows)
             dev_max = dev.reshape(n_sub, len(rows), n).max(axis=(0, 2))
             r_ids = ids[rows]
             max_dev[r_ids] = np.where(live[rows], np.maximum(max_dev[r_ids], dev_max), max_dev[r_ids])
@@ -624,7 +556,7 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
                 _fill_prev(smin, ids, m, prev, iu, ju, tau, n_sub)
                 missing[ids[sel]] = False
             for key in list(w):
-                w[key] = w[key][keep]
+                w[key] = tuple(f[keep] for f in w[key]) if key == "feet" else w[key][keep]
             prev = tuple(a[keep] for a in prev[:4]) + (prev[4],)
         if len(w["ids"]) == 0:
             break

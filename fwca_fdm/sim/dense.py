@@ -29,17 +29,21 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from fwca_fdm.errors import InputError
+from fwca_fdm.law.interface import Law
 from fwca_fdm.law.params import r_conflict_bound_m
 from fwca_fdm.law.sparse import SparseLawState, decide_sparse, directed_pairs
 from fwca_fdm.law.variants import Variant
 from fwca_fdm.output import output_transaction
 from fwca_fdm.scenario import bounds as B
+from fwca_fdm.scenario.judge import Judge
 from fwca_fdm.scenario.schema import Scenario
 from fwca_fdm.sim.flown import flown_params
 from fwca_fdm.sim.guidance import PathSet, advance_segments, l1_command
-from fwca_fdm.sim.kinematic import KinematicBackend, arc_displacement
+from fwca_fdm.sim.kinematic import KinematicBackend, arc_samples
+from fwca_fdm.sim.judging import below_nmac, judge_of, judge_run
 from fwca_fdm.sim.outcome import Outcome
-from fwca_fdm.sim.streaming import PairMinima, PathDeviation, fine_time_s
+from fwca_fdm.sim.streaming import PairMinima, PathDeviation, best_pair
+from fwca_fdm.sim.timegrid import LOG_RATE_HZ, TimeGrid, fine_time_s
 
 #: ``fwca run`` flies a kinematic scenario with more UAVs than this on the dense path.
 DENSE_AUTO_N = B.DENSE_AUTO_N
@@ -67,7 +71,7 @@ class DenseOptions:
     """
 
     log_interval_s: float | None = DENSE_DEFAULT_LOG_INTERVAL_S
-    log_rate_hz: float = 100.0
+    log_rate_hz: float = LOG_RATE_HZ
 
 
 @dataclass
@@ -86,7 +90,8 @@ class DenseResult:
         Pairs whose minimum separation came within R_d.
     pair_min_separation_m, pair_time_s : ndarray, shape (R,)
     time_below_2rs_s : float, s
-        Time during which some pair was closer than 2 R_s.
+        Time during which some pair was closer than the NMAC bar (``judge.nmac_m``; 2 R_s of the
+        scenario by default).
     danger_time_s : ndarray, s, shape (n,)
     mode_switches : ndarray of int, shape (n,)
     saturation_fraction : ndarray, shape (n,)
@@ -107,6 +112,9 @@ class DenseResult:
     reason : str
     flown_s : float, s
     completed : bool
+    judge : Judge or None
+        The scenario's judging thresholds (:func:`~fwca_fdm.sim.judging.judge_of`); None: the
+        defaults of ``params``.
     """
 
     scenario: str
@@ -136,6 +144,7 @@ class DenseResult:
     flown_s: float = 0.0
     completed: bool = True
     extras: dict = field(default_factory=dict)
+    judge: Judge | None = None
 
     @property
     def n(self) -> int:
@@ -148,21 +157,21 @@ class DenseResult:
             x = float(x)
             return round(x, nd) if math.isfinite(x) else None
 
-        two_rs = 2.0 * self.params.r_safe_m
+        judge = self.judge if self.judge is not None else Judge.for_params(self.params)
         st = self.step_times_s
         core = st["detect"] + st["law"] + st["integrate"] if len(st["detect"]) else np.zeros(1)
-        collision = self.min_separation_m < two_rs
-        status = self.outcome if self.outcome.failed else (Outcome.LOSS_OF_SEPARATION if collision else Outcome.OK)
+        verdict = judge_run(self.min_separation_m, judge, self.outcome)
         return {
             "scenario": self.scenario, "model": "kinematic", "path": "dense", "variant": self.variant,
-            "n_uav": self.n, "status": status.value, "status_reason": self.reason,
+            "n_uav": self.n, "status": verdict.outcome.value, "status_reason": self.reason,
             "completed": bool(self.completed), "flown_s": r(self.flown_s, 3),
             "min_separation_m": r(self.min_separation_m),
             "min_separation_pair": ([self.ids[self.min_pair[0]], self.ids[self.min_pair[1]]]
                                     if self.min_pair[0] >= 0 else None),
             "time_of_min_separation_s": r(self.time_of_min_separation_s, 3),
-            "collision": bool(collision),
-            "collision_pairs": int(np.count_nonzero(self.pair_min_separation_m < two_rs)),
+            "collision": verdict.nmac, "well_clear_lost": verdict.well_clear_lost,
+            "judge": {"nmac_m": r(judge.nmac_m, 6), "well_clear_m": r(judge.well_clear_m, 6)},
+            "collision_pairs": int(np.count_nonzero(below_nmac(self.pair_min_separation_m, judge))),
             "pairs_within_r_detect": int(len(self.pair_i)),
             "time_below_2rs_s": r(self.time_below_2rs_s, 3),
             "r_c_bound_m": r(r_conflict_bound_m(self.params)),
@@ -193,6 +202,24 @@ class DenseResult:
         return Path(out_dir)
 
 
+def dense_refusal(scenario: Scenario, law: Law) -> InputError | None:
+    """Why the dense path cannot fly ``scenario`` with ``law`` (None when it can)."""
+    where = scenario.source or None
+    if not isinstance(law, Variant):
+        return InputError(f"the dense path flies the paper's law and its variants only, not {law.name!r}",
+                          key="variant", file=where)
+    if not scenario.in_process_l1:
+        return InputError("the dense path supports L1 guidance and the in-process broadcast only",
+                          key="guidance.kind" if scenario.guidance.kind != "l1" else "comms.transport", file=where)
+    if not scenario.comms.perfect:
+        return InputError("the dense path supports the perfect broadcast only (no latency, drops or noise)",
+                          key="comms", file=where)
+    if scenario.n > DENSE_MAX_N:
+        return InputError(f"{scenario.n} UAVs is more than the dense path's {DENSE_MAX_N}", key="uav", file=where)
+    return B.work_excess(duration_s=scenario.duration_s, control_period_s=flown_params(scenario, law).control_period_s,
+                         n_uav=scenario.n, fdm_rate_hz=scenario.fdm.rate_hz, stored_log=False, fdm=False)
+
+
 class DenseSimulator:
     """Flies one scenario of many UAVs on sparse neighbour pairs.
 
@@ -209,27 +236,17 @@ class DenseSimulator:
     """
 
     def __init__(self, scenario: Scenario, variant: Variant, options: DenseOptions = DenseOptions()):
-        if not isinstance(variant, Variant):
-            raise InputError(f"the dense path flies the paper's law and its variants only, not {variant.name!r}",
-                             key="variant", file=scenario.source or None)
-        if not scenario.in_process_l1:
-            raise InputError("the dense path supports L1 guidance and the in-process broadcast only",
-                             key="guidance.kind" if scenario.guidance.kind != "l1" else "comms.transport",
-                             file=scenario.source or None)
-        if not scenario.comms.perfect:
-            raise InputError("the dense path supports the perfect broadcast only (no latency, drops or noise)",
-                             key="comms", file=scenario.source or None)
-        if scenario.n > DENSE_MAX_N:
-            raise InputError(f"{scenario.n} UAVs is more than the dense path's {DENSE_MAX_N}", key="uav",
-                             file=scenario.source or None)
+        refusal = dense_refusal(scenario, variant)
+        if refusal is not None:
+            raise refusal
         self.scenario = scenario
         self.variant = variant
         self.options = options
         self.params = p = flown_params(scenario, variant)
+        self.judge = judge_of(scenario)
         self.n = n = scenario.n
-        self.period_s = p.control_period_s
-        self.n_sub = max(1, int(round(self.period_s * options.log_rate_hz)))
-        self.n_periods = int(round(scenario.duration_s / self.period_s))
+        self.grid = TimeGrid.of(scenario.duration_s, p.control_period_s, options.log_rate_hz)
+        self.period_s, self.n_sub, self.n_periods = self.grid.period_s, self.grid.n_sub, self.grid.n_periods
         self.backend = KinematicBackend(scenario.positions_m(), scenario.headings_rad(), scenario.speeds_mps())
         self.paths = PathSet.from_lists([u.path_m for u in scenario.uavs])
         self.l1_m = scenario.guidance.l1_m
@@ -292,17 +309,16 @@ class DenseSimulator:
         # Integrate: the end of the period (exact arc of eq. 1), with the very
         # expressions of KinematicBackend._step_impl, so the numbers are the same.
         be, omega = self.backend, dec.omega_cmd_rps
-        tau = self.period_s * np.arange(1, self.n_sub + 1)[:, None] / self.n_sub
-        end_pos = be.pos_m[None] + arc_displacement(be.psi_rad[None], omega[None], be.speed_mps[None], tau[-1:])
-        end_psi = np.mod(be.psi_rad[None] + omega[None] * tau[-1:], 2.0 * np.pi)
+        tau = self.grid.tau_s
+        end_pos, end_psi = arc_samples(be.pos_m, be.psi_rad, omega, be.speed_mps, tau[-1:])
         t3, c3 = time.perf_counter(), time.thread_time()
         # Fine samples inside the period (metrics only).
-        inner_pos = be.pos_m[None] + arc_displacement(be.psi_rad[None], omega[None], be.speed_mps[None], tau[:-1])
+        inner_pos, inner_psi = arc_samples(be.pos_m, be.psi_rad, omega, be.speed_mps, tau[:-1])
         be.pos_m, be.psi_rad = end_pos[0].copy(), end_psi[0].copy()
         base = self.k * self.n_sub
         block = np.concatenate([st.pos_m[None], inner_pos, end_pos], axis=0)
         sep = self.minima.update(base, block, self._prev_sub, pairs)
-        below = (sep < 2.0 * p.r_safe_m).any(axis=1) if sep.shape[1] else np.zeros(len(block), dtype=bool)
+        below = below_nmac(sep, self.judge).any(axis=1) if sep.shape[1] else np.zeros(len(block), dtype=bool)
         self.below_count += int(np.count_nonzero(below[1:])) + (int(below[0]) if base == 0 else 0)
         self.deviation.update(block if base == 0 else block[1:])
         self._prev_sub = block[-2]
@@ -315,8 +331,7 @@ class DenseSimulator:
         if self._log_every == 0:
             self._t_log.extend(fine_time_s(np.arange(base + 1, base + self.n_sub + 1), self.period_s, self.n_sub))
             self._pos_log.append(block[1:].copy())
-            self._psi_log.append(np.concatenate([np.mod(st.psi_rad[None] + omega[None] * tau[:-1], 2.0 * np.pi),
-                                                 end_psi]))
+            self._psi_log.append(np.concatenate([inner_psi, end_psi]))
         elif self._log_every is not None and self.k % self._log_every == 0:
             self._t_log.append(float(fine_time_s(base + self.n_sub, self.period_s, self.n_sub)))
             self._pos_log.append(end_pos.copy())
@@ -347,12 +362,7 @@ class DenseSimulator:
         """Result of what has been flown so far."""
         p = self.params
         pi_, pj, dist, tmin = self.minima.refined(self.period_s, self.n_sub, max_m=p.r_detect_m)
-        best = (math.inf, math.nan, (-1, -1))
-        if len(dist) and np.isfinite(dist).any():
-            # Same tie-break as the stored-log metrics: first pair in (i, j) order.
-            order = np.lexsort((pj, pi_))
-            k = order[np.nanargmin(dist[order])]
-            best = (float(dist[k]), float(tmin[k]), (int(pi_[k]), int(pj[k])))
+        best = best_pair(pi_, pj, dist, tmin)
         n_fine = self.k * self.n_sub
         dt_fine = float(fine_time_s(1, self.period_s, self.n_sub))
         k_ctrl = max(self.k, 1)
@@ -370,7 +380,7 @@ class DenseSimulator:
             psi_log_rad=np.concatenate(self._psi_log) if self._psi_log else np.zeros((0, self.n)),
             outcome=self.outcome, reason=self.reason,
             flown_s=float(fine_time_s(n_fine, self.period_s, self.n_sub)),
-            completed=self.k >= self.n_periods,
+            completed=self.k >= self.n_periods, judge=self.judge,
         )
 
 
@@ -380,17 +390,39 @@ def run_dense(scenario: Scenario, variant: Variant, options: DenseOptions = Dens
     return DenseSimulator(scenario, variant, options).run(progress)
 
 
-def use_dense(scenario: Scenario, model: str, requested: bool | None = None) -> bool:
-    """Whether ``fwca run`` takes the dense path.
+def use_dense(scenario: Scenario, model: str, requested: bool | None = None, *, variant: Law | None = None) -> bool:
+    """Whether ``fwca run`` takes the dense path: picked by the work, not by the UAV count alone.
 
     Parameters
     ----------
     requested : bool or None
-        ``True``/``False`` forces it (``--dense`` / ``--no-dense``); ``None``:
-        automatic, for a kinematic scenario of more than :data:`DENSE_AUTO_N` UAVs.
+        ``True``/``False`` forces it (``--dense`` / ``--no-dense``; the stored-log path then
+        refuses a run it cannot hold, naming ``--dense`` when the dense path would fly it);
+        ``None``: automatic, for a kinematic run that the dense path can fly
+        (:func:`dense_refusal`) and either has more than :data:`DENSE_AUTO_N` UAVs (faster on
+        sparse pairs) or does not fit the stored log.
+    variant : Law or None
+        The law to fly (None: taken as one the dense path flies).
+
+    Raises
+    ------
+    InputError
+        ``--dense`` with another model; or a run that fits neither path (automatic choice),
+        naming why each refuses it.
     """
     if requested is not None:
         if requested and model != "kinematic":
             raise InputError(f"the dense path flies the kinematic model only, not {model!r}", key="dense")
         return requested
-    return model == "kinematic" and scenario.n > DENSE_AUTO_N
+    if model != "kinematic":
+        return False
+    refusal = None if variant is None else dense_refusal(scenario, variant)
+    params = scenario.params if variant is None else flown_params(scenario, variant)
+    stored = B.work_excess(duration_s=scenario.duration_s, control_period_s=params.control_period_s,
+                           n_uav=scenario.n, fdm_rate_hz=scenario.fdm.rate_hz, stored_log=True, fdm=False)
+    if refusal is None and (stored is not None or scenario.n > DENSE_AUTO_N):
+        return True
+    if stored is not None:
+        raise InputError(f"{stored.problem}; the dense path cannot fly it either: {refusal.problem}",
+                         key=stored.key, file=scenario.source or None)
+    return False

@@ -16,6 +16,8 @@ from functools import cached_property
 
 import numpy as np
 
+from fwca_fdm.sim.separation import norm2
+
 
 @dataclass(frozen=True)
 class PathSet:
@@ -72,6 +74,33 @@ class PathSet:
         direction = np.where((idx >= self.n_segments[:, None])[..., None], last, direction)
         return start, direction, length
 
+
+    @cached_property
+    def feet(self) -> tuple:
+        """What :func:`cross_track_m` needs of every path (computed once per path set).
+
+        Returns
+        -------
+        start, delta : ndarray, m, shape (n, k-1, 2)
+            Segment starts and (unnormalised) segment vectors.
+        len2 : ndarray, m^2, shape (n, k-1)
+            Squared segment lengths (at least 1e-12).
+        upper : ndarray, shape (n, k-1)
+            Cap of the foot parameter: 1, and ``inf`` on each path's last real segment (extended).
+        real : ndarray of bool, shape (n, k-1)
+            Real segments (not padding).
+        """
+        start = self.points_m[:, :-1]
+        delta = self.points_m[:, 1:] - start
+        len2 = np.maximum(delta[..., 0] * delta[..., 0] + delta[..., 1] * delta[..., 1], 1e-12)
+        idx = np.arange(delta.shape[1])[None, :]
+        last = self.n_segments[:, None] - 1
+        upper = np.where(idx == last, np.inf, 1.0)
+        return start, delta, len2, upper, idx <= last
+
+    def cross_track_m(self, pos_m: np.ndarray) -> np.ndarray:
+        """Distance of positions of shape (S, n, 2) to each UAV's path, m, shape (S, n)."""
+        return cross_track_m(pos_m, *self.feet)
 
     @cached_property
     def cumulative_m(self) -> np.ndarray:
@@ -139,7 +168,41 @@ def l1_command(pos_m, vel_mps, seg_idx, paths: PathSet, l1_m: float, omega_max_r
     # Segment holding the target, limited to the real segments (last one extends).
     tseg = np.minimum((s_target[:, None] >= cum[:, 1:]).sum(axis=1), paths.n_segments - 1)
     target = start[rows, tseg] + direction[rows, tseg] * (s_target - cum[rows, tseg])[:, None]
-    los = target - pos_m
+    return l1_heading_rate(pos_m, vel_mps, target, omega_max_rps)
+
+
+def l1_command_line(pos_m, vel_mps, start_m, direction, l1_m: float, omega_max_rps: float):
+    """:func:`l1_command` for one-segment paths (the segment extended both ways), without the
+    segment bookkeeping: the same operations, so the same command to the bit.
+
+    Parameters
+    ----------
+    pos_m, vel_mps : ndarray, m and m/s, shape (n, 2)
+    start_m, direction : ndarray, m and unit, shape (n, 2)
+        Start and unit direction of each UAV's (only) segment.
+    l1_m : float, m
+    omega_max_rps : float, rad/s
+    """
+    along = np.einsum("nk,nk->n", pos_m - start_m, direction)
+    s_target = np.maximum(along, 0.0) + l1_m
+    return l1_heading_rate(pos_m, vel_mps, start_m + direction * s_target[:, None], omega_max_rps)
+
+
+def l1_heading_rate(pos_m, vel_mps, target_m, omega_max_rps: float):
+    """The L1 law: heading rate ``2 V sin(eta) / |L1|`` toward the reference point, saturated.
+
+    Beyond 90 degrees off the line of sight the command is the saturated turn toward it.
+
+    Parameters
+    ----------
+    pos_m, vel_mps, target_m : ndarray, m, m/s and m, shape (n, 2)
+    omega_max_rps : float, rad/s
+
+    Returns
+    -------
+    omega_rps : ndarray, rad/s, shape (n,)
+    """
+    los = target_m - pos_m
     speed = np.linalg.norm(vel_mps, axis=-1)
     cross = vel_mps[:, 0] * los[:, 1] - vel_mps[:, 1] * los[:, 0]
     eta = np.arctan2(cross, np.einsum("nk,nk->n", vel_mps, los))
@@ -149,46 +212,50 @@ def l1_command(pos_m, vel_mps, seg_idx, paths: PathSet, l1_m: float, omega_max_r
     return np.clip(omega, -omega_max_rps, omega_max_rps)
 
 
-def _nearest_foot(pos_m: np.ndarray, waypoints_m: np.ndarray):
-    """Per position: distance to each segment's foot point and the foot parameter.
+def _foot(pos_m, start, delta, len2, upper):
+    """Foot parameter on each segment and the distance to it, shapes (S, N, k-1)."""
+    rel = pos_m[:, :, None, :] - start[None]
+    t = np.clip((rel[..., 0] * delta[..., 0] + rel[..., 1] * delta[..., 1]) / len2, 0.0, upper)
+    return t, norm2(rel - t[..., None] * delta)
 
-    The last segment extends past the final waypoint (as flown by the guidance).
+
+def cross_track_m(pos_m, start, delta, len2, upper, real) -> np.ndarray:
+    """The one cross-track distance: positions to polylines (the last segment extended), m.
+
+    Every path (the reference metrics, the streaming deviation, the kinematic chunk) measures
+    deviation here.
+
+    Parameters
+    ----------
+    pos_m : ndarray, m, shape (S, N, 2)
+    start, delta, len2, upper, real : ndarray, shape (N, k-1, ...)
+        As :attr:`PathSet.feet` (or rows of it).
 
     Returns
     -------
-    dist_m : ndarray, m, shape (m, k-1)
-    t : ndarray, shape (m, k-1)
-        Foot position along each segment, 0 at its start, 1 at its end.
-    seg_len_m : ndarray, m, shape (k-1,)
+    dist_m : ndarray, m, shape (S, N)
     """
-    wp = np.asarray(waypoints_m, dtype=float)
-    a, d = wp[:-1], wp[1:] - wp[:-1]
-    seg_len = np.linalg.norm(d, axis=-1)
-    t = np.einsum("msk,sk->ms", pos_m[:, None, :] - a[None], d) / np.maximum(seg_len ** 2, 1e-12)
-    upper = np.ones(len(a))
-    upper[-1] = np.inf
-    t = np.clip(t, 0.0, upper)
-    dist = np.linalg.norm(pos_m[:, None, :] - (a[None] + t[..., None] * d[None]), axis=-1)
-    return dist, t, seg_len
+    return np.where(real, _foot(pos_m, start, delta, len2, upper)[1], np.inf).min(axis=-1)
 
 
 def cross_track_distance(pos_m: np.ndarray, waypoints_m: np.ndarray) -> np.ndarray:
-    """Distance from positions to one reference path, m, shape (m,).
-
-    The path is the polyline with its last segment extended past the final
-    waypoint (as flown by the guidance).
+    """Distance from positions to one reference path, m, shape (m,) (:func:`cross_track_m`).
 
     Parameters
     ----------
     pos_m : ndarray, m, shape (m, 2)
     waypoints_m : ndarray, m, shape (k, 2)
     """
-    return _nearest_foot(pos_m, waypoints_m)[0].min(axis=1)
+    return PathSet.from_lists([waypoints_m]).cross_track_m(np.asarray(pos_m, dtype=float)[:, None])[:, 0]
 
 
 def path_progress(pos_m: np.ndarray, waypoints_m: np.ndarray) -> np.ndarray:
     """Arc length along the reference path of the nearest foot point, m, shape (m,)."""
-    dist, t, seg_len = _nearest_foot(pos_m, waypoints_m)
+    paths = PathSet.from_lists([waypoints_m])
+    start, delta, len2, upper, _ = paths.feet
+    t, dist = _foot(np.asarray(pos_m, dtype=float)[:, None], start, delta, len2, upper)
+    t, dist = t[:, 0], dist[:, 0]
+    seg_len = norm2(delta[0])
     best = dist.argmin(axis=1)
     cum = np.concatenate([[0.0], np.cumsum(seg_len)])
     rows = np.arange(len(pos_m))

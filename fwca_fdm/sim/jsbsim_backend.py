@@ -229,6 +229,41 @@ def _hermite_basis(n_sub: int, ndim: int) -> tuple:
     return basis
 
 
+def fdm_checks(pos, vel, psi, extras, alt_ref_m, alt_loss_limit_m) -> tuple:
+    """Which aircraft fail which health check, in the order :func:`fdm_health` reports them.
+
+    The one set of FDM health rules: the reference backend and the lockstep chunk both read it.
+
+    Parameters
+    ----------
+    pos, vel : ndarray, shape (m, 2)
+    psi : ndarray, shape (m,)
+    extras : dict of str -> ndarray, shape (m,)
+    alt_ref_m : ndarray, m, shape (m,)
+    alt_loss_limit_m : float or ndarray, m, shape (m,)
+
+    Returns
+    -------
+    checks : tuple of (Outcome, ndarray of bool, shape (m,))
+        Diverged (a non-finite state), stalled, below the ground floor, altitude lost.
+    """
+    finite = np.isfinite(pos).all(axis=1) & np.isfinite(vel).all(axis=1) & np.isfinite(psi)
+    for v in extras.values():
+        finite &= np.isfinite(v)
+    alt = extras["altitude_m"]
+    with np.errstate(invalid="ignore"):
+        return ((Outcome.FDM_DIVERGED, ~finite),
+                (Outcome.FDM_STALL, extras["stall_margin_deg"] < 0.0),
+                (Outcome.FDM_BELOW_GROUND, alt < GROUND_FLOOR_M),
+                (Outcome.FDM_ALTITUDE_LOSS, alt_ref_m - alt > alt_loss_limit_m))
+
+
+def fdm_failing(pos, vel, psi, extras, alt_ref_m, alt_loss_limit_m) -> np.ndarray:
+    """True for each aircraft that fails any check of :func:`fdm_checks`, shape (m,)."""
+    masks = [m for _, m in fdm_checks(pos, vel, psi, extras, alt_ref_m, alt_loss_limit_m)]
+    return np.logical_or.reduce(masks)
+
+
 def fdm_health(pos, vel, psi, extras, stall_deg, alt_ref_m, alt_loss_limit_m) -> tuple:
     """``(Outcome, reason)`` of n aircraft of one scenario, ``(None, "")`` when all fly normally.
 
@@ -240,24 +275,21 @@ def fdm_health(pos, vel, psi, extras, stall_deg, alt_ref_m, alt_loss_limit_m) ->
     stall_deg, alt_ref_m : ndarray, shape (n,)
     alt_loss_limit_m : float, m
     """
-    values = np.concatenate([pos.ravel(), vel.ravel(), psi, *[v for v in extras.values()]])
-    if not np.all(np.isfinite(values)):
-        bad = [i for i in range(len(psi))
-               if not (np.all(np.isfinite(pos[i])) and math.isfinite(extras["alpha_rad"][i]))]
-        return Outcome.FDM_DIVERGED, f"NaN in the FDM state of UAV #{bad[0] if bad else '?'}"
-    stalled = np.nonzero(extras["stall_margin_deg"] < 0.0)[0]
-    if stalled.size:
-        i = int(stalled[0])
-        return Outcome.FDM_STALL, (f"UAV #{i} alpha {math.degrees(extras['alpha_rad'][i]):.1f} deg "
-                                   f"above stall {stall_deg[i]:.1f} deg")
-    low = np.nonzero(extras["altitude_m"] < GROUND_FLOOR_M)[0]
-    if low.size:
-        i = int(low[0])
-        return Outcome.FDM_BELOW_GROUND, (f"UAV #{i} at altitude {extras['altitude_m'][i]:.1f} m, "
-                                          f"below the ground floor {GROUND_FLOOR_M:g} m")
-    loss = alt_ref_m - extras["altitude_m"]
-    lost = np.nonzero(loss > alt_loss_limit_m)[0]
-    if lost.size:
-        i = int(lost[0])
-        return Outcome.FDM_ALTITUDE_LOSS, f"UAV #{i} {loss[i]:.1f} m below its reference altitude"
+    for outcome, mask in fdm_checks(pos, vel, psi, extras, alt_ref_m, alt_loss_limit_m):
+        bad = np.nonzero(mask)[0]
+        if not bad.size:
+            continue
+        i = int(bad[0])
+        if outcome is Outcome.FDM_DIVERGED:
+            # the first aircraft whose position or angle of attack is NaN (the state the FDM integrates)
+            nan = [k for k in bad.tolist()
+                   if not (np.all(np.isfinite(pos[k])) and math.isfinite(extras["alpha_rad"][k]))]
+            return outcome, f"NaN in the FDM state of UAV #{nan[0] if nan else '?'}"
+        if outcome is Outcome.FDM_STALL:
+            return outcome, (f"UAV #{i} alpha {math.degrees(extras['alpha_rad'][i]):.1f} deg "
+                             f"above stall {stall_deg[i]:.1f} deg")
+        if outcome is Outcome.FDM_BELOW_GROUND:
+            return outcome, (f"UAV #{i} at altitude {extras['altitude_m'][i]:.1f} m, "
+                             f"below the ground floor {GROUND_FLOOR_M:g} m")
+        return outcome, f"UAV #{i} {alt_ref_m[i] - extras['altitude_m'][i]:.1f} m below its reference altitude"
     return None, ""

@@ -28,12 +28,14 @@ from fwca_fdm.sim.flown import flown_params
 from fwca_fdm.sim.guidance import PathSet, advance_segments, l1_command
 from fwca_fdm.sim.jsbsim_backend import (
     FdmBackend,
+    fdm_failing,
     fdm_health,
     hermite_positions,
     read_states,
 )
 from fwca_fdm.sim.outcome import Outcome
-from fwca_fdm.sim.streaming import PairMinima, PathDeviation, fine_time_s
+from fwca_fdm.sim.streaming import PairMinima, PathDeviation, best_pair
+from fwca_fdm.sim.timegrid import LOG_RATE_HZ, TimeGrid, fine_time_s
 
 
 class LockstepFdmChunk:
@@ -55,19 +57,21 @@ class LockstepFdmChunk:
         Scenarios that are not lockstep-compatible.
     """
 
-    def __init__(self, scenarios: Sequence[Scenario], variant: Variant, *, log_rate_hz: float = 100.0):
+    def __init__(self, scenarios: Sequence[Scenario], variant: Variant, *, log_rate_hz: float = LOG_RATE_HZ):
         if not lockstep_compatible(scenarios, variant):
             raise ValueError("lockstep needs scenarios of equal UAV count and law parameters")
         self.scenarios = list(scenarios)
         self.variant = variant
         self.params = p = flown_params(scenarios[0], variant)
         self.E, self.n = E, n = len(scenarios), scenarios[0].n
-        self.period_s = p.control_period_s
-        self.n_sub = max(1, int(round(self.period_s * log_rate_hz)))
-        self.n_periods = np.array([int(round(sc.duration_s / self.period_s)) for sc in scenarios])
+        grids = [TimeGrid.of(sc.duration_s, p.control_period_s, log_rate_hz) for sc in scenarios]
+        self.period_s, self.n_sub = grids[0].period_s, grids[0].n_sub
+        self.n_periods = np.array([g.n_periods for g in grids])
         self.backends = [FdmBackend(sc, p) for sc in scenarios]
         self.aircraft = [ac for b in self.backends for ac in b.aircraft]
         self._stall = np.concatenate([b._stall_deg for b in self.backends])
+        self._alt_ref_m = np.concatenate([b.alt_ref_m for b in self.backends])
+        self._alt_loss_limit_m = np.repeat([b.alt_loss_limit_m for b in self.backends], n)
         # Per aircraft: the backend's references and FDM steps per period.
         self._cmd_args = [(ac, float(b.alt_ref_m[i]), float(b.speed_ref_mps[i]), b.steps_per_period)
                           for b in self.backends for i, ac in enumerate(b.aircraft)]
@@ -150,24 +154,17 @@ class LockstepFdmChunk:
     def _health(self, act: np.ndarray) -> None:
         n = self.n
         ex = self._extras
-        ok = np.isfinite(self._pos).all(axis=1) & np.isfinite(self._vel).all(axis=1) & np.isfinite(self._psi)
-        for v in ex.values():
-            ok &= np.isfinite(v)
-        ok &= ex["stall_margin_deg"] >= 0.0
-        alt_ref = np.concatenate([bk.alt_ref_m for bk in self.backends])
-        limit = np.repeat([bk.alt_loss_limit_m for bk in self.backends], n)
-        ok &= ~(alt_ref - ex["altitude_m"] > limit)
-        # Exact per-encounter check (the backend's own rules and messages) only where something is off.
-        suspect = act[~ok.reshape(self.E, n)[act].all(axis=1)]
+        # The backend's rules on every aircraft at once; the reason only where one fails.
+        failing = fdm_failing(self._pos, self._vel, self._psi, ex, self._alt_ref_m, self._alt_loss_limit_m)
+        suspect = act[failing.reshape(self.E, n)[act].any(axis=1)]
         for e in suspect:
             sl = slice(e * n, (e + 1) * n)
             bk = self.backends[e]
             failed, reason = fdm_health(self._pos[sl], self._vel[sl], self._psi[sl],
                                         {k: v[sl] for k, v in ex.items()}, bk._stall_deg, bk.alt_ref_m,
                                         bk.alt_loss_limit_m)
-            if failed is not None:
-                self.outcome[e], self.reason[e] = failed, reason
-                self.active[e] = False
+            self.outcome[e], self.reason[e] = failed, reason
+            self.active[e] = False
 
     def run(self, progress=None) -> list:
         """Fly the chunk; return one summary per encounter, in input order.
@@ -192,12 +189,8 @@ class LockstepFdmChunk:
         dev = self.deviation.max_m.reshape(E, n)
         enc = pi_ // n
         for e in range(E):
-            best = (np.inf, np.nan, (-1, -1))
             sel = np.nonzero(enc == e)[0]
-            # Pair order (i, j) and strict '<', as the reference loop (a NaN minimum never wins).
-            for k in sel[np.lexsort((pj[sel], pi_[sel]))]:
-                if dist[k] < best[0]:
-                    best = (float(dist[k]), float(tmin[k]), (int(pi_[k] - e * n), int(pj[k] - e * n)))
+            best = best_pair(pi_[sel] - e * n, pj[sel] - e * n, dist[sel], tmin[sel])
             failed = self.outcome[e].failed
             rows.append({
                 "min_separation_m": best[0], "time_of_min_separation_s": best[1], "min_pair": best[2],

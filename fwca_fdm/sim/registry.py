@@ -10,9 +10,11 @@ from fwca_fdm.law.interface import Law
 from fwca_fdm.scenario import bounds as B
 from fwca_fdm.scenario.schema import Scenario
 from fwca_fdm.sim.base import Backend, Simulator
+from fwca_fdm.sim.dense import dense_refusal
 from fwca_fdm.sim.flown import flown_params
 from fwca_fdm.sim.kinematic import KinematicBackend
 from fwca_fdm.sim.result import RunResult
+from fwca_fdm.sim.timegrid import LOG_RATE_HZ
 
 #: every model name the harness knows, in report order
 MODELS: tuple = ("kinematic", "fdm")
@@ -37,7 +39,8 @@ def make_backend(model: str, scenario: Scenario, variant: Law) -> Backend:
     # the parse may have left the stored-log and FDM bounds to the run (a dense-path scenario);
     # this path keeps every sample, so check them before anything is built
     B.check_work(duration_s=scenario.duration_s, control_period_s=params.control_period_s,
-                 n_uav=scenario.n, fdm_rate_hz=scenario.fdm.rate_hz, stored_log=True, fdm=model == "fdm")
+                 n_uav=scenario.n, fdm_rate_hz=scenario.fdm.rate_hz, stored_log=True, fdm=model == "fdm",
+                 dense_hint=model == "kinematic" and dense_refusal(scenario, variant) is None)
     if model == "kinematic":
         return KinematicBackend(scenario.positions_m(), scenario.headings_rad(), scenario.speeds_mps())
     if model == "fdm":
@@ -47,7 +50,7 @@ def make_backend(model: str, scenario: Scenario, variant: Law) -> Backend:
 
 
 def run_scenario(scenario: Scenario, model: str, variant: Law, *, progress=None,
-                 log_rate_hz: float = 100.0) -> RunResult:
+                 log_rate_hz: float = LOG_RATE_HZ) -> RunResult:
     """Build the backend, fly the scenario, return the result."""
     backend = make_backend(model, scenario, variant)
     try:

@@ -1,51 +1,33 @@
-"""Metrics tracked as a run goes, without storing the fine log.
+"""The separation and deviation accumulators every simulator path feeds, block by block.
 
-:func:`~fwca_fdm.evaluation.metrics.compute_metrics` and
-:func:`~fwca_fdm.sim.batch.summarise_run` work on the stored 100 Hz log
-(all pairs x all samples). Here the same quantities are accumulated block by
-block (one block = one control period of fine samples), with the same
-per-sample arithmetic, so the results are equal to the stored-log ones:
+One block is one control period of fine samples (the streaming paths) or a slice of a stored
+log (:func:`log_separation`, used by :func:`~fwca_fdm.evaluation.metrics.compute_metrics` and
+:func:`~fwca_fdm.sim.batch.summarise_run`): the same accumulator and the same arithmetic, so a
+fast path's figures equal the reference's.
 
 * :class:`PairMinima`: per-pair minimum separation on the fine log (the first
   sample of the minimum, as ``np.argmin``), kept with its two neighbouring
-  samples so :func:`~fwca_fdm.sim.separation.refine_minimum` gives the same
-  refined value and time at the end. Pairs are sparse (a key per pair), so
-  only pairs that were ever close cost memory.
+  samples for the closed-form refinement between samples
+  (:func:`~fwca_fdm.sim.separation.refine_minima`). Pairs are sparse (a key per
+  pair), so only pairs that were ever close cost memory.
+* :func:`best_pair`: the run's minimum over pairs (one tie-break rule).
 * :class:`PathDeviation`: largest cross-track distance of each UAV from its
-  reference path (the last segment extended, as flown by the guidance).
-* :func:`fine_time_s`: the log time of a fine sample, bit-identical to the
-  times :class:`~fwca_fdm.sim.base.Simulator` logs.
+  reference path (:meth:`~fwca_fdm.sim.guidance.PathSet.cross_track_m`).
+
+The time of a fine sample is :func:`~fwca_fdm.sim.timegrid.fine_time_s` (the one time grid).
+The vectorised kinematic chunk keeps its own dense-layout minimum (it skips samples that cannot
+lower a minimum) but refines with the same function.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from fwca_fdm.sim.separation import refine_minimum
-
-
-def fine_time_s(index, period_s: float, n_sub: int) -> np.ndarray:
-    """Time of fine-log sample ``index`` (0 = start), s, as the Simulator logs it.
-
-    The Simulator logs ``k T + (T * s) / n_sub`` for s = 1..n_sub in period k;
-    this reproduces those floating-point values exactly.
-
-    Parameters
-    ----------
-    index : int or ndarray of int
-    period_s : float, s
-    n_sub : int
-
-    Returns
-    -------
-    t_s : ndarray of float, s, same shape as ``index``
-    """
-    g = np.asarray(index, dtype=np.int64)
-    kk = np.where(g > 0, (g - 1) // n_sub, 0)
-    s = np.where(g > 0, (g - 1) % n_sub + 1, 0)
-    t = kk.astype(float) * period_s + (period_s * s.astype(float)) / n_sub
-    return np.where(g > 0, t, 0.0)
+from fwca_fdm.sim.guidance import PathSet
+from fwca_fdm.sim.separation import refine_minima
+from fwca_fdm.sim.timegrid import fine_time_s
 
 
 class PairMinima:
@@ -160,33 +142,118 @@ class PairMinima:
         self.pending[hit] = False
 
     def refined(self, period_s: float, n_sub: int, *, max_m: float = np.inf):
-        """Refined minima (as :func:`refine_minimum` on the full log) of the pairs below ``max_m``.
+        """Refined minima of the pairs below ``max_m``, on the run's time grid (:func:`refined_at`)."""
+        return self.refined_at(lambda g: fine_time_s(g, period_s, n_sub), max_m=max_m)
+
+    def refined_at(self, time_of, *, max_m: float = np.inf):
+        """Refined minima (:func:`~fwca_fdm.sim.separation.refine_minima`) of the pairs below ``max_m``.
+
+        Parameters
+        ----------
+        time_of : callable(ndarray of int) -> ndarray, s
+            Time of fine-log samples by index.
+        max_m : float, m
 
         Returns
         -------
         i, j : ndarray of int, shape (R,)
+            In (i, j) order.
         distance_m : ndarray, m, shape (R,)
             NaN for a pair that had a NaN sample (as the stored-log refinement gives).
         time_s : ndarray, s, shape (R,)
         """
         sel = np.nonzero(self.best_m <= max_m)[0]
-        dist = np.empty(len(sel))
-        time = np.empty(len(sel))
-        for r, s in enumerate(sel):
-            win = self.window[s]
-            ok = ~np.isnan(win[:, 0])
-            g = self.index[s] + np.array([-1, 0, 1])[ok]
-            k_local = int(np.count_nonzero(ok[:1]))
-            d, t = refine_minimum(fine_time_s(g, period_s, n_sub), win[ok], k_local)
-            dist[r], time[r] = (math.nan, math.nan) if self.poisoned[s] else (d, t)
+        win = self.window[sel]
+        idx = self.index[sel]
+        has_prev, has_next = ~np.isnan(win[:, 0, 0]), ~np.isnan(win[:, 2, 0])
+        dist, time = refine_minima(np.where(has_prev[:, None], win[:, 0], 0.0), has_prev, win[:, 1],
+                                   np.where(has_next[:, None], win[:, 2], 0.0), has_next,
+                                   time_of(np.where(has_prev, idx - 1, idx)), time_of(idx),
+                                   time_of(np.where(has_next, idx + 1, idx)))
+        poisoned = self.poisoned[sel]
+        dist, time = np.where(poisoned, np.nan, dist), np.where(poisoned, np.nan, time)
         return self.keys[sel] // self.n, self.keys[sel] % self.n, dist, time
+
+
+def best_pair(i, j, distance_m, time_s) -> tuple:
+    """The smallest refined minimum over pairs: ``(distance_m, time_s, (i, j))``.
+
+    Ties go to the first pair in (i, j) order and a NaN minimum never wins (the stored-log
+    metrics' rule); ``(inf, nan, (-1, -1))`` without a finite pair.
+    """
+    finite = np.flatnonzero(~np.isnan(distance_m))
+    if not len(finite):
+        return math.inf, math.nan, (-1, -1)
+    order = finite[np.lexsort((j[finite], i[finite]))]
+    k = order[int(np.argmin(distance_m[order]))]
+    return float(distance_m[k]), float(time_s[k]), (int(i[k]), int(j[k]))
+
+
+@dataclass(frozen=True)
+class LogSeparation:
+    """Separation figures of a stored log (all pairs, in (i, j) order).
+
+    Attributes
+    ----------
+    i, j : ndarray of int, shape (P,)
+    distance_m, time_s : ndarray, shape (P,)
+        Refined minimum of each pair and its time (NaN for a pair with a NaN sample).
+    below_pair : ndarray of int, shape (P,)
+        Samples with the pair closer than ``nmac_m``.
+    below_any : int
+        Samples with some pair closer than ``nmac_m``.
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    distance_m: np.ndarray
+    time_s: np.ndarray
+    below_pair: np.ndarray
+    below_any: int
+
+
+#: relative vectors per block of a stored log (bounds the memory of :func:`log_separation`)
+_LOG_BLOCK_VECTORS = 1 << 20
+
+
+def log_separation(t_s: np.ndarray, pos_m: np.ndarray, nmac_m: float = 0.0) -> LogSeparation:
+    """:class:`PairMinima` over a stored log, fed block by block (as the streaming paths feed it).
+
+    Parameters
+    ----------
+    t_s : ndarray, s, shape (M,)
+    pos_m : ndarray, m, shape (M, n, 2)
+    nmac_m : float, m
+        Bar of the ``below`` counts.
+    """
+    m_total, n = pos_m.shape[:2]
+    iu, ju = np.triu_indices(n, 1)
+    pairs = np.stack([iu, ju], axis=-1)
+    below_pair = np.zeros(len(iu), dtype=np.int64)
+    below_any = 0
+    pm = PairMinima(n)
+    if len(iu) and m_total:
+        step = max(1, _LOG_BLOCK_VECTORS // len(iu))
+        for base in range(0, max(m_total - 1, 1), step):
+            block = pos_m[base:min(base + step, m_total - 1) + 1]
+            sep = pm.update(base, block, pos_m[base - 1] if base else None, pairs)
+            below = sep[1:] if base else sep  # row 0 of a later block was the last one of the previous
+            below = below < nmac_m
+            below_pair += below.sum(axis=0)
+            below_any += int(np.count_nonzero(below.any(axis=1)))
+        pm.finish(pairs)
+    t = np.asarray(t_s, dtype=float)
+    pi_, pj, dist, tmin = pm.refined_at(lambda g: t[g])
+    # pairs never tracked (every sample NaN) keep a NaN minimum, as the stored-log refinement gives
+    full_d, full_t = np.full(len(iu), np.nan), np.full(len(iu), np.nan)
+    at = pi_ * n + pj
+    slot = np.searchsorted(iu * n + ju, at)
+    full_d[slot], full_t[slot] = dist, tmin
+    return LogSeparation(iu, ju, full_d, full_t, below_pair, below_any)
 
 
 class PathDeviation:
     """Streaming largest cross-track distance of each UAV from its reference path.
-
-    Same arithmetic as :func:`~fwca_fdm.sim.guidance.cross_track_distance`,
-    for all UAVs at once (paths padded; padding segments ignored).
 
     Parameters
     ----------
@@ -194,32 +261,23 @@ class PathDeviation:
     """
 
     def __init__(self, paths):
-        n = len(paths)
-        s_max = max(len(p) for p in paths) - 1
-        self.a = np.zeros((n, s_max, 2))
-        self.d = np.zeros((n, s_max, 2))
-        self.upper = np.ones((n, s_max))
-        self.real = np.zeros((n, s_max), dtype=bool)
-        for u, p in enumerate(paths):
-            wp = np.asarray(p, dtype=float)
-            k = len(wp) - 1
-            self.a[u, :k] = wp[:-1]
-            self.d[u, :k] = wp[1:] - wp[:-1]
-            self.upper[u, k - 1] = np.inf
-            self.real[u, :k] = True
-        seg_len = np.linalg.norm(self.d, axis=-1)
-        self.den = np.maximum(seg_len ** 2, 1e-12)
-        self.max_m = np.zeros(n)
+        self.paths = PathSet.from_lists(paths)
+        self.max_m = np.zeros(len(paths))
 
     def update(self, pos_m: np.ndarray, rows: np.ndarray | None = None) -> None:
         """Account positions of shape (m, n, 2); ``rows`` (bool, shape (n,)) limits it to some UAVs."""
-        diff = pos_m[:, :, None, :] - self.a[None]
-        t = np.einsum("mnsk,nsk->mns", diff, self.d) / self.den
-        t = np.clip(t, 0.0, self.upper)
-        dist = np.linalg.norm(pos_m[:, :, None, :] - (self.a[None] + t[..., None] * self.d[None]), axis=-1)
-        dist = np.where(self.real, dist, np.inf).min(axis=2)
-        worst = dist.max(axis=0)
+        worst = self.paths.cross_track_m(pos_m).max(axis=0)
         if rows is None:
             np.maximum(self.max_m, worst, out=self.max_m)
         else:
             self.max_m[rows] = np.maximum(self.max_m[rows], worst[rows])
+
+
+def max_deviation_m(pos_m: np.ndarray, paths) -> np.ndarray:
+    """Largest cross-track distance of each UAV over a stored log, m, shape (n,) (:class:`PathDeviation`)."""
+    dev = PathDeviation(paths)
+    m, n = pos_m.shape[:2]
+    step = max(1, _LOG_BLOCK_VECTORS // max(n * dev.paths.feet[0].shape[1], 1))
+    for base in range(0, m, step):
+        dev.update(pos_m[base:base + step])
+    return dev.max_m
