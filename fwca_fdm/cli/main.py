@@ -50,7 +50,9 @@ def cmd_run(args) -> int:
 
         scenario = override(scenario, transport=args.transport, clock=args.clock, guidance=args.guidance)
     variant = get_law(args.variant)
-    if args.model not in ("kinematic", "fdm"):  # argparse choices; kept for callers of cmd_run
+    from fwca_fdm.sim.registry import MODELS
+
+    if args.model not in MODELS:  # argparse choices; kept for callers of cmd_run
         raise InputError(f"unknown model {args.model!r}", key="model")
     out = Path(args.out) if args.out else Path("out") / safe_component(
         f"{scenario.name}_{args.model}_{variant.name}", max_len=128)
@@ -235,10 +237,11 @@ MAX_BENCH_STEPS = 10_000_000
 
 def _add_parsers(sub) -> None:
     from fwca_fdm.law.registry import LAWS
+    from fwca_fdm.sim.registry import MODELS
 
     p = sub.add_parser("run", help="fly one scenario with one model and variant (or baseline)")
     p.add_argument("scenario", help="scenario file, or the name of a bundled scenario")
-    p.add_argument("--model", choices=["kinematic", "fdm"], default="kinematic")
+    p.add_argument("--model", choices=list(MODELS), default="kinematic")
     p.add_argument("--variant", default="paper", help=f"variant or baseline, one of: {', '.join(LAWS)}")
     p.add_argument("--out", help="output folder (default out/<scenario>_<model>_<variant>)")
     p.add_argument("--format", choices=["csv", "npz"], default="csv", help="time-series format")

@@ -14,12 +14,10 @@ import numpy as np
 from fwca_fdm.law.interface import Law
 from fwca_fdm.law.params import r_conflict_bound_m
 from fwca_fdm.scenario.schema import Scenario
-from fwca_fdm.sim.agents import AgentNetwork
-from fwca_fdm.sim.comms import Broadcast
 from fwca_fdm.sim.flown import flown_params
-from fwca_fdm.sim.guidance import PathSet, advance_segments, l1_command
-from fwca_fdm.sim.mpc import MpcGuidance
+from fwca_fdm.sim.guidance import PathSet
 from fwca_fdm.sim.outcome import Outcome
+from fwca_fdm.sim.pipeline import period_step
 from fwca_fdm.sim.result import RunResult
 from fwca_fdm.sim.timegrid import LOG_RATE_HZ, TimeGrid
 
@@ -161,16 +159,9 @@ class Simulator:
         self.grid = TimeGrid.of(scenario.duration_s, period, log_rate_hz)
         self.n_sub, self.n_periods = self.grid.n_sub, self.grid.n_periods
         self.paths = PathSet.from_lists([u.path_m for u in scenario.uavs])
-        self.comms = Broadcast(scenario.n, scenario.comms, period, np.random.default_rng(scenario.seed))
-        self.law_state = variant.initial_state(scenario.n)
-        self.seg_idx = np.zeros(scenario.n, dtype=int)
-        self.mpc = (MpcGuidance([u.path_m for u in scenario.uavs], scenario.guidance.mpc,
-                                self.params.omega_max_rps, period) if scenario.guidance.kind == "mpc" else None)
-        # UDP: one agent per UAV replaces the broadcast, guidance and law below (sim/agents.py)
-        self.agents = (AgentNetwork(scenario, self.params, variant, self.paths)
-                       if scenario.comms.transport == "udp" else None)
+        # neighbours -> guidance -> law (in process), or one UDP agent per UAV doing all three
+        self.decide = period_step(scenario, self.params, variant, self.paths)
         self._last_cmd = np.zeros(scenario.n)
-        self.solve_times_s: list = []
         self.k = 0
         self.outcome: Outcome | None = None
         self.reason = ""
@@ -180,6 +171,16 @@ class Simulator:
         self._psi = [st.psi_rad[None]]
         self._ctrl: dict = {k: [] for k in ("omega_cmd", "omega_raw", "omega_nominal", "danger", "n_conflicts")}
         self._extras: dict = {k: [v] for k, v in backend.initial_extras().items()}
+
+    @property
+    def solve_times_s(self) -> list:
+        """Per-period guidance solve times (MPC guidance), s; empty otherwise."""
+        return self.decide.solve_times_s if self.decide.solve_times_s is not None else []
+
+    @property
+    def mpc(self):
+        """The in-process MPC guidance (:class:`~fwca_fdm.sim.mpc.MpcGuidance`), or None."""
+        return getattr(getattr(self.decide, "guidance", None), "mpc", None)
 
     @property
     def t_s(self) -> float:
@@ -197,23 +198,7 @@ class Simulator:
         # The law, the path follower and the broadcast act on the navigation
         # estimate; what is logged and judged is the true trajectory.
         st = self.backend.estimated_state()
-        if self.agents is not None:
-            omega_nom, dec = self.agents.step(self.k, self.t_s, st.pos_m, st.vel_mps, st.psi_rad, self._last_cmd)
-            if self.mpc is not None:
-                self.solve_times_s.append(self.agents.solve_s)
-        else:
-            nb_pos, nb_vel, nb_valid = self.comms.exchange(self.t_s, st.pos_m, st.vel_mps)
-            self.seg_idx = advance_segments(st.pos_m, self.seg_idx, self.paths)
-            if self.mpc is None:
-                omega_nom = l1_command(st.pos_m, st.vel_mps, self.seg_idx, self.paths,
-                                       self.scenario.guidance.l1_m, self.params.omega_max_rps)
-            else:
-                omega_nom = self.mpc.command(self.t_s, st.pos_m, st.vel_mps, st.psi_rad, self.seg_idx,
-                                             self._last_cmd)
-                self.solve_times_s.append(self.mpc.last_solve_s.copy())
-            dec = self.variant.decide(st.pos_m, st.vel_mps, st.psi_rad, nb_pos, nb_vel, nb_valid, omega_nom,
-                                      self.law_state, self.params)
-        self.law_state = dec.state
+        omega_nom, dec = self.decide.step(self.k, self.t_s, st.pos_m, st.vel_mps, st.psi_rad, self._last_cmd)
         self._last_cmd = dec.omega_cmd_rps
         log = self.backend.step(dec.omega_cmd_rps, period, self.n_sub)
         failed, reason = self.backend.health()
@@ -255,19 +240,7 @@ class Simulator:
 
     def close(self) -> None:
         """End the agents and close their sockets (UDP transport; idempotent)."""
-        if self.agents is not None:
-            self.agents.close()
-
-    def _diagnostics(self) -> dict:
-        out = {}
-        if self.agents is not None:
-            out["comms"] = self.agents.report()
-        if self.mpc is not None:
-            fails = (sum(a.mpc.failures for a in self.agents.agents) if self.agents is not None
-                     else sum(c.failures for c in self.mpc.controllers))
-            out["mpc"] = {"solver": "osqp", "horizon_steps": self.scenario.guidance.mpc.horizon_steps,
-                          "failed_solves": int(fails)}
-        return out
+        self.decide.close()
 
     def result(self) -> RunResult:
         """Result of what has been flown so far."""
@@ -299,6 +272,6 @@ class Simulator:
             failure_reason=self.reason,
             origin_deg=(self.scenario.fdm.origin_lat_deg, self.scenario.fdm.origin_lon_deg),
             judge=self.scenario.judge,
-            diagnostics=self._diagnostics(),
+            diagnostics=self.decide.diagnostics(),
         )
         return res

@@ -9,56 +9,18 @@ Judging (NMAC, loss of well clear) is not done here: it is a threshold on
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
 from fwca_fdm.law.interface import Law
 from fwca_fdm.scenario.schema import Scenario
-from fwca_fdm.sim import batch_kinematic
-from fwca_fdm.sim.flown import flown_params
+from fwca_fdm.sim import batch_kinematic  # noqa: F401 - the kinematic driver (tests patch its fly_chunk)
+from fwca_fdm.sim.lockstep_fdm import lockstep_compatible  # noqa: F401 - part of this module's API
 from fwca_fdm.sim.outcome import Outcome
-from fwca_fdm.sim.registry import run_scenario
-from fwca_fdm.sim.result import RunResult
+from fwca_fdm.sim.registry import model_entry, run_scenario
+from fwca_fdm.sim.result import BatchResult, RunResult, stack_summaries
 from fwca_fdm.sim.streaming import best_pair, log_separation, max_deviation_m
-
-
-@dataclass(frozen=True)
-class BatchResult:
-    """Summary of E runs, one entry per scenario, in input order.
-
-    Attributes
-    ----------
-    min_separation_m : ndarray, m, shape (E,)
-        Minimum horizontal separation over all pairs and the whole flight,
-        refined between log samples (``inf`` for a single UAV).
-    time_of_min_separation_s : ndarray, s, shape (E,)
-    min_pair : ndarray of int, shape (E, 2)
-        UAV indices (i < j) of that minimum; ``-1`` when there is no pair.
-    outcome : ndarray of Outcome, shape (E,)
-        ``Outcome.OK`` or the model failure; never ``LOSS_OF_SEPARATION``
-        (that is a judgement, not a simulation outcome).
-    reason : ndarray of str, shape (E,)
-        Failure reason, ``""`` when OK.
-    flown_s : ndarray, s, shape (E,)
-    danger_time_s : ndarray, s, shape (E,)
-        Time in danger mode, summed over the UAVs.
-    max_deviation_m : ndarray, m, shape (E,)
-        Largest cross-track distance of any UAV from its reference path.
-    """
-
-    min_separation_m: np.ndarray
-    time_of_min_separation_s: np.ndarray
-    min_pair: np.ndarray
-    outcome: np.ndarray
-    reason: np.ndarray
-    flown_s: np.ndarray
-    danger_time_s: np.ndarray
-    max_deviation_m: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.min_separation_m)
 
 
 def summarise_run(res: RunResult) -> dict:
@@ -82,42 +44,9 @@ def summarise_run(res: RunResult) -> dict:
     }
 
 
-def stack_summaries(rows: Sequence[dict]) -> BatchResult:
-    """Stack :func:`summarise_run` dicts into a :class:`BatchResult`."""
-    def col(key, dtype):
-        return np.array([r[key] for r in rows], dtype=dtype)
-
-    return BatchResult(
-        min_separation_m=col("min_separation_m", float),
-        time_of_min_separation_s=col("time_of_min_separation_s", float),
-        min_pair=np.array([r["min_pair"] for r in rows], dtype=int).reshape(len(rows), 2),
-        outcome=col("outcome", object),
-        reason=col("reason", object),
-        flown_s=col("flown_s", float),
-        danger_time_s=col("danger_time_s", float),
-        max_deviation_m=col("max_deviation_m", float),
-    )
-
-
 def run_batch_reference(scenarios: Sequence[Scenario], model: str, variant: Law) -> BatchResult:
     """Fly every scenario on its own (the reference implementation)."""
     return stack_summaries([summarise_run(run_scenario(sc, model, variant)) for sc in scenarios])
-
-
-def _fields_to_result(fields: dict) -> BatchResult:
-    return BatchResult(**{k: fields[k] for k in BatchResult.__dataclass_fields__})
-
-
-def _concat_in_order(parts: list, e: int) -> BatchResult:
-    """Reassemble ``[(indices, BatchResult), ...]`` into input order."""
-    out = {}
-    for name in BatchResult.__dataclass_fields__:
-        first = getattr(parts[0][1], name)
-        arr = np.empty((e,) + first.shape[1:], dtype=first.dtype)
-        for idx, res in parts:
-            arr[idx] = getattr(res, name)
-        out[name] = arr
-    return BatchResult(**out)
 
 
 def run_batch(scenarios: Sequence[Scenario], model: str, variant: Law) -> BatchResult:
@@ -139,54 +68,16 @@ def run_batch(scenarios: Sequence[Scenario], model: str, variant: Law) -> BatchR
 
     Notes
     -----
-    Model ``"kinematic"``: scenarios with perfect comms are grouped by UAV
-    count, parameters, duration and L1 look-ahead, and every group flies as one
-    vectorised chunk (:mod:`fwca_fdm.sim.batch_kinematic`), with the paper's
-    law and with any other law of the interface (the baselines, consulted for
-    every encounter every period); the rest fly on the reference. Model
-    ``"fdm"`` flies compatible chunks in lockstep; every other case uses the
-    reference.
+    The model's batch driver (:data:`fwca_fdm.sim.registry.MODEL_TABLE`) flies what it can and
+    hands the rest to the reference. Model ``"kinematic"``: scenarios with perfect comms are
+    grouped by UAV count, flown parameters, duration and L1 look-ahead, and every group flies as
+    one vectorised chunk (:func:`fwca_fdm.sim.batch_kinematic.fly_batch`), with the paper's law
+    and with any other law of the interface (the baselines, consulted for every encounter every
+    period). Model ``"fdm"`` flies compatible chunks in lockstep
+    (:func:`fwca_fdm.sim.lockstep_fdm.fly_batch`).
     """
     scenarios = list(scenarios)
-    if model == "fdm" and lockstep_compatible(scenarios, variant):
-        # Imported here because the JSBSim wheel is optional (as in the registry).
-        from fwca_fdm.sim.lockstep_fdm import run_lockstep_fdm
-
-        return stack_summaries(run_lockstep_fdm(scenarios, variant))
-    if model != "kinematic" or not scenarios or not batch_kinematic.supports_law(variant):
-        return run_batch_reference(scenarios, model, variant)
-    groups: dict = {}
-    rest = []
-    for idx, sc in enumerate(scenarios):
-        if batch_kinematic.supports(sc):
-            groups.setdefault(batch_kinematic.homogeneity_key(sc, variant), []).append(idx)
-        else:
-            rest.append(idx)
-    parts = []
-    for (_, params, duration_s, l1_m), idx in groups.items():
-        chunk = batch_kinematic.KinematicChunk.from_scenarios([scenarios[i] for i in idx])
-        parts.append((np.array(idx), _fields_to_result(batch_kinematic.fly_chunk(
-            chunk, params, variant, duration_s, l1_m))))
-    if rest:
-        parts.append((np.array(rest), run_batch_reference([scenarios[i] for i in rest], model, variant)))
-    return _concat_in_order(parts, len(scenarios))
-
-
-def lockstep_compatible(scenarios: Sequence[Scenario], variant: Law) -> bool:
-    """True when a chunk can fly in lockstep: same UAV count and same law parameters.
-
-    Durations, FDM rates, aircraft and the in-process broadcast model may differ per encounter;
-    MPC guidance, the UDP agents and realism with navigation fly the reference path (the chunk runs
-    L1, in process, on true states).
-    """
     if not scenarios:
-        return False
-    n = scenarios[0].n
-    params = flown_params(scenarios[0], variant)
-    return all(sc.n == n and sc.in_process_l1
-               and not _navigation_on(sc) and flown_params(sc, variant) == params for sc in scenarios)
-
-
-def _navigation_on(scenario: Scenario) -> bool:
-    """True when the FDM's law input is a navigation estimate (the chunk feeds the law true states)."""
-    return scenario.fdm.realism != "ideal" and "navigation" in scenario.fdm.realism_effects
+        return run_batch_reference(scenarios, model, variant)
+    return model_entry(model).batch(scenarios, variant,
+                                    lambda scs: run_batch_reference(scs, model, variant))

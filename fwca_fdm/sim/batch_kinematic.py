@@ -31,6 +31,8 @@ from fwca_fdm.sim.guidance import PathSet, advance_segments, cross_track_m, l1_c
 from fwca_fdm.sim.flown import flown_params
 from fwca_fdm.sim.kinematic import arc_samples
 from fwca_fdm.sim.outcome import Outcome
+from fwca_fdm.sim.pipeline import PerfectBroadcast
+from fwca_fdm.sim.result import BatchResult, concat_in_order, fields_to_result
 from fwca_fdm.sim.separation import norm2, refine_minima
 from fwca_fdm.sim.timegrid import LOG_RATE_HZ, TimeGrid
 
@@ -120,7 +122,7 @@ def skips_law(law) -> bool:
     return isinstance(law, Variant)
 
 
-def _law(law, own_pos, own_vel, own_psi, omega_nom, state, params: LawParams, eye) -> Decision:
+def _law(law, own_pos, own_vel, own_psi, omega_nom, state, params: LawParams) -> Decision:
     """The one place the chunk calls the law, with the perfect broadcast of assumption 1.
 
     For the paper's law :func:`fly_chunk` relies on two properties (to be kept by a
@@ -136,13 +138,9 @@ def _law(law, own_pos, own_vel, own_psi, omega_nom, state, params: LawParams, ey
         The law's memory for these E encounters.
     params : LawParams
         As flown (:meth:`~fwca_fdm.law.interface.Law.effective_params`).
-    eye : ndarray of bool, shape (n, n)
-        Off-diagonal mask: i knows every j != i.
     """
-    e, n = own_psi.shape
-    return law.decide(own_pos, own_vel, own_psi, np.broadcast_to(own_pos[:, None], (e, n, n, 2)),
-                      np.broadcast_to(own_vel[:, None], (e, n, n, 2)), np.broadcast_to(eye, (e, n, n)),
-                      omega_nom, state, params)
+    nb_pos, nb_vel, nb_valid = PerfectBroadcast().exchange(0.0, own_pos, own_vel)
+    return law.decide(own_pos, own_vel, own_psi, nb_pos, nb_vel, nb_valid, omega_nom, state, params)
 
 
 def _at_rest_unless(live: np.ndarray, *arrays: np.ndarray) -> tuple:
@@ -395,7 +393,6 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
     period, n_sub, n_periods = grid.period_s, grid.n_sub, grid.n_periods
     wmax = params.omega_max_rps
     iu, ju = np.triu_indices(n, 1)
-    eye = ~np.eye(n, dtype=bool)
     tau = grid.tau_s
     t_final = grid.end_s
     # Beyond this range (with a small margin for rounding) the paper's law is not consulted.
@@ -454,7 +451,7 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
         live = alive[ids]
         n_danger = np.zeros(nw, dtype=np.int64)
         if not paper:
-            dec = _law(law, *_at_rest_unless(live, pos, vel, psi, omega_nom), law_state, params, eye)
+            dec = _law(law, *_at_rest_unless(live, pos, vel, psi, omega_nom), law_state, params)
             law_state = dec.state
             omega = np.array(dec.omega_cmd_rps, dtype=float)
             n_danger = np.asarray(dec.danger).sum(axis=-1)
@@ -462,7 +459,7 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
             act = np.flatnonzero(((w["sep"] <= r_law).any(axis=1) | w["latch"].any(axis=(1, 2))) & live)
             if len(act):
                 dec = _law(law, pos[act], vel[act], psi[act], omega_nom[act],
-                           LawState(w["latch"][act], w["last"][act]), params, eye)
+                           LawState(w["latch"][act], w["last"][act]), params)
                 omega[act] = dec.omega_cmd_rps
                 w["latch"][act] = dec.state.latch
                 w["last"][act] = dec.state.last_emergency_rps
@@ -579,3 +576,35 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
         "danger_time_s": danger_count * params.control_period_s,
         "max_deviation_m": max_dev,
     }
+
+
+def fly_batch(scenarios: Sequence[Scenario], law: Law, reference) -> BatchResult:
+    """The kinematic model's batch driver: vectorised chunks of like scenarios, the rest on the reference.
+
+    Scenarios that :func:`supports` are grouped by :func:`homogeneity_key` (the flown parameters
+    among them) and every group flies as one chunk (:func:`fly_chunk`).
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+    law : Law
+    reference : callable(list of Scenario) -> BatchResult
+        The one-by-one reference for the rest.
+    """
+    scenarios = list(scenarios)
+    if not supports_law(law):
+        return reference(scenarios)
+    groups: dict = {}
+    rest = []
+    for idx, sc in enumerate(scenarios):
+        if supports(sc):
+            groups.setdefault(homogeneity_key(sc, law), []).append(idx)
+        else:
+            rest.append(idx)
+    parts = []
+    for (_, params, duration_s, l1_m), idx in groups.items():
+        chunk = KinematicChunk.from_scenarios([scenarios[i] for i in idx])
+        parts.append((np.array(idx), fields_to_result(fly_chunk(chunk, params, law, duration_s, l1_m))))
+    if rest:
+        parts.append((np.array(rest), reference([scenarios[i] for i in rest])))
+    return concat_in_order(parts, len(scenarios))

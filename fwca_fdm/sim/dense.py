@@ -38,10 +38,11 @@ from fwca_fdm.scenario import bounds as B
 from fwca_fdm.scenario.judge import Judge
 from fwca_fdm.scenario.schema import Scenario
 from fwca_fdm.sim.flown import flown_params
-from fwca_fdm.sim.guidance import PathSet, advance_segments, l1_command
+from fwca_fdm.sim.guidance import PathSet
 from fwca_fdm.sim.kinematic import KinematicBackend, arc_samples
 from fwca_fdm.sim.judging import below_nmac, judge_of, judge_run
 from fwca_fdm.sim.outcome import Outcome
+from fwca_fdm.sim.pipeline import L1Guidance
 from fwca_fdm.sim.streaming import PairMinima, PathDeviation, best_pair
 from fwca_fdm.sim.timegrid import LOG_RATE_HZ, TimeGrid, fine_time_s
 
@@ -202,6 +203,22 @@ class DenseResult:
         return Path(out_dir)
 
 
+class KdTreeNeighbours:
+    """The dense path's neighbour source: undirected pairs within a radius, from a k-d tree.
+
+    Parameters
+    ----------
+    radius_m : float, m
+    """
+
+    def __init__(self, radius_m: float):
+        self.radius_m = radius_m
+
+    def pairs(self, pos_m: np.ndarray) -> np.ndarray:
+        """Pairs ``(i, j)``, ``i < j``, closer than the radius, shape (P, 2)."""
+        return cKDTree(pos_m).query_pairs(self.radius_m, output_type="ndarray")
+
+
 def dense_refusal(scenario: Scenario, law: Law) -> InputError | None:
     """Why the dense path cannot fly ``scenario`` with ``law`` (None when it can)."""
     where = scenario.source or None
@@ -248,14 +265,14 @@ class DenseSimulator:
         self.grid = TimeGrid.of(scenario.duration_s, p.control_period_s, options.log_rate_hz)
         self.period_s, self.n_sub, self.n_periods = self.grid.period_s, self.grid.n_sub, self.grid.n_periods
         self.backend = KinematicBackend(scenario.positions_m(), scenario.headings_rad(), scenario.speeds_mps())
-        self.paths = PathSet.from_lists([u.path_m for u in scenario.uavs])
-        self.l1_m = scenario.guidance.l1_m
         self.law_state = SparseLawState.initial(n)
-        self.seg_idx = np.zeros(n, dtype=int)
         # A pair beyond this at a period's start stays beyond R_d for the whole period,
         # so the list holds every pair the law needs and every fine sample within R_d.
         v_max = float(np.max(scenario.speeds_mps())) if n else 0.0
         self.query_radius_m = p.r_detect_m + 2.0 * v_max * self.period_s + 1.0
+        self.neighbours = KdTreeNeighbours(self.query_radius_m)
+        self.guidance = L1Guidance(PathSet.from_lists([u.path_m for u in scenario.uavs]), scenario.guidance.l1_m,
+                                   p.omega_max_rps)
         self.minima = PairMinima(n)
         self.deviation = PathDeviation([u.path_m for u in scenario.uavs])
         self.danger_count = np.zeros(n, dtype=np.int64)
@@ -297,11 +314,10 @@ class DenseSimulator:
         p = self.params
         t0, c0 = time.perf_counter(), time.thread_time()
         st = self.backend.state()
-        pairs = cKDTree(st.pos_m).query_pairs(self.query_radius_m, output_type="ndarray")
+        pairs = self.neighbours.pairs(st.pos_m)
         pi_, pj = directed_pairs(pairs)
         t1, c1 = time.perf_counter(), time.thread_time()
-        self.seg_idx = advance_segments(st.pos_m, self.seg_idx, self.paths)
-        omega_nom = l1_command(st.pos_m, st.vel_mps, self.seg_idx, self.paths, self.l1_m, p.omega_max_rps)
+        omega_nom = self.guidance.command(self.grid.start_s(self.k), st.pos_m, st.vel_mps, st.psi_rad, None)
         dec = decide_sparse(st.pos_m, st.vel_mps, st.psi_rad, pi_, pj, st.pos_m[pj], st.vel_mps[pj],
                             np.ones(len(pi_), dtype=bool), omega_nom, self.law_state, p, self.variant)
         self.law_state = dec.state

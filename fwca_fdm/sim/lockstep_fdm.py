@@ -22,10 +22,8 @@ import numpy as np
 
 from fwca_fdm.law.interface import Law as Variant
 from fwca_fdm.scenario.schema import Scenario
-from fwca_fdm.sim.batch import lockstep_compatible
-from fwca_fdm.sim.comms import Broadcast
 from fwca_fdm.sim.flown import flown_params
-from fwca_fdm.sim.guidance import PathSet, advance_segments, l1_command
+from fwca_fdm.sim.guidance import PathSet
 from fwca_fdm.sim.jsbsim_backend import (
     FdmBackend,
     fdm_failing,
@@ -34,8 +32,30 @@ from fwca_fdm.sim.jsbsim_backend import (
     read_states,
 )
 from fwca_fdm.sim.outcome import Outcome
+from fwca_fdm.sim.pipeline import L1Guidance, PerfectBroadcast, neighbour_source
+from fwca_fdm.sim.result import BatchResult, stack_summaries
 from fwca_fdm.sim.streaming import PairMinima, PathDeviation, best_pair
 from fwca_fdm.sim.timegrid import LOG_RATE_HZ, TimeGrid, fine_time_s
+
+
+def lockstep_compatible(scenarios: Sequence[Scenario], variant: Variant) -> bool:
+    """True when a chunk can fly in lockstep: same UAV count and same law parameters.
+
+    Durations, FDM rates, aircraft and the in-process broadcast model may differ per encounter;
+    MPC guidance, the UDP agents and realism with navigation fly the reference path (the chunk runs
+    L1, in process, on true states).
+    """
+    if not scenarios:
+        return False
+    n = scenarios[0].n
+    params = flown_params(scenarios[0], variant)
+    return all(sc.n == n and sc.in_process_l1
+               and not _navigation_on(sc) and flown_params(sc, variant) == params for sc in scenarios)
+
+
+def _navigation_on(scenario: Scenario) -> bool:
+    """True when the FDM's law input is a navigation estimate (the chunk feeds the law true states)."""
+    return scenario.fdm.realism != "ideal" and "navigation" in scenario.fdm.realism_effects
 
 
 class LockstepFdmChunk:
@@ -76,12 +96,11 @@ class LockstepFdmChunk:
         self._cmd_args = [(ac, float(b.alt_ref_m[i]), float(b.speed_ref_mps[i]), b.steps_per_period)
                           for b in self.backends for i, ac in enumerate(b.aircraft)]
         self.paths = PathSet.from_lists([u.path_m for sc in scenarios for u in sc.uavs])
-        self.l1_m = np.repeat([sc.guidance.l1_m for sc in scenarios], n)
+        self.guidance = L1Guidance(self.paths, np.repeat([sc.guidance.l1_m for sc in scenarios], n), p.omega_max_rps)
+        # one broadcast call for the chunk when every encounter has the perfect one, else one source each
         self.perfect = all(sc.comms.perfect for sc in scenarios)
-        self.comms = None if self.perfect else [
-            Broadcast(n, sc.comms, self.period_s, np.random.default_rng(sc.seed)) for sc in scenarios]
+        self.comms = PerfectBroadcast() if self.perfect else [neighbour_source(sc, self.period_s) for sc in scenarios]
         self.law_state = variant.initial_state(n, (E,))
-        self.seg_idx = np.zeros(E * n, dtype=int)
         pos, vel, psi, extras = read_states(self.aircraft, self._stall)
         self._pos, self._vel, self._psi, self._extras = pos, vel, psi, extras
         self.k = 0
@@ -111,16 +130,13 @@ class LockstepFdmChunk:
         t_s = self.k * self.period_s
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
             if self.perfect:
-                nb_pos = np.broadcast_to(pos[:, None], (E, n, n, 2))
-                nb_vel = np.broadcast_to(vel[:, None], (E, n, n, 2))
-                nb_valid = np.broadcast_to(~np.eye(n, dtype=bool), (E, n, n))
+                nb_pos, nb_vel, nb_valid = self.comms.exchange(t_s, pos, vel)
             else:
                 got = [c.exchange(t_s, pos[e], vel[e]) if self.active[e] else
                        (np.broadcast_to(pos[e], (n, n, 2)), np.broadcast_to(vel[e], (n, n, 2)),
                         np.zeros((n, n), dtype=bool)) for e, c in enumerate(self.comms)]
                 nb_pos, nb_vel, nb_valid = (np.stack(x) for x in zip(*got))
-            self.seg_idx = advance_segments(self._pos, self.seg_idx, self.paths)
-            omega_nom = l1_command(self._pos, self._vel, self.seg_idx, self.paths, self.l1_m, p.omega_max_rps)
+            omega_nom = self.guidance.command(t_s, self._pos, self._vel, None, None)
             dec = self.variant.decide(pos, vel, psi, nb_pos, nb_vel, nb_valid, omega_nom.reshape(E, n),
                                       self.law_state, p)
         self.law_state = dec.state
@@ -224,3 +240,18 @@ def run_lockstep_fdm(scenarios: Sequence[Scenario], variant: Variant, *, progres
         return chunk.run(progress)
     finally:
         chunk.close()
+
+
+def fly_batch(scenarios: Sequence[Scenario], law: Variant, reference) -> BatchResult:
+    """The FDM model's batch driver: one lockstep chunk when the scenarios allow it, else the reference.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+    law : Law
+    reference : callable(list of Scenario) -> BatchResult
+        The one-by-one reference for what the chunk cannot fly.
+    """
+    if lockstep_compatible(scenarios, law):
+        return stack_summaries(run_lockstep_fdm(scenarios, law))
+    return reference(list(scenarios))

@@ -1,52 +1,96 @@
-"""The model registry: one list of model names, one place that builds a backend.
+"""The model registry: one table of models (name -> backend factory + batch driver).
 
-Backends import :mod:`fwca_fdm.sim.base`; nothing in ``base`` imports a backend,
-so arrows point one way (registry -> backends -> base).
+The CLI, :func:`~fwca_fdm.sim.batch.run_batch`, the campaign configuration and the reports read
+:data:`MODEL_TABLE` (or its names, :data:`MODELS`). Backends import :mod:`fwca_fdm.sim.base`;
+nothing in ``base`` imports a backend, so arrows point one way (registry -> backends -> base).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Callable
+
 from fwca_fdm.errors import InputError
 from fwca_fdm.law.interface import Law
+from fwca_fdm.law.params import LawParams
 from fwca_fdm.scenario import bounds as B
 from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.sim import batch_kinematic, lockstep_fdm
 from fwca_fdm.sim.base import Backend, Simulator
 from fwca_fdm.sim.dense import dense_refusal
 from fwca_fdm.sim.flown import flown_params
+from fwca_fdm.sim.jsbsim_backend import FdmBackend
 from fwca_fdm.sim.kinematic import KinematicBackend
 from fwca_fdm.sim.result import RunResult
 from fwca_fdm.sim.timegrid import LOG_RATE_HZ
 
-#: every model name the harness knows, in report order
-MODELS: tuple = ("kinematic", "fdm")
+
+def _kinematic_backend(scenario: Scenario, params: LawParams) -> Backend:
+    return KinematicBackend(scenario.positions_m(), scenario.headings_rad(), scenario.speeds_mps())
+
+
+@dataclass(frozen=True)
+class Model:
+    """One model of the harness.
+
+    Attributes
+    ----------
+    name : str
+        As in results, ``--model`` and ``[regression]`` tables.
+    backend : callable(Scenario, LawParams) -> Backend
+        Builds the one-scenario physics (the reference :class:`~fwca_fdm.sim.base.Simulator` flies it).
+    batch : callable(list of Scenario, Law, reference) -> BatchResult
+        The fast batch driver; ``reference(scenarios)`` flies what it cannot, one by one.
+    steps_fdm : bool
+        The model steps JSBSim (the FDM work bound applies).
+    summary : str
+    """
+
+    name: str
+    backend: Callable
+    batch: Callable
+    steps_fdm: bool
+    summary: str
+
+
+#: every model the harness knows, in report order
+MODEL_TABLE: dict = {m.name: m for m in (
+    Model("kinematic", _kinematic_backend, batch_kinematic.fly_batch, False,
+          "the paper's unicycle, eq. (1), integrated exactly"),
+    Model("fdm", FdmBackend, lockstep_fdm.fly_batch, True, "JSBSim 6-DOF under the in-FDM autopilot"),
+)}
+#: model names, in report order
+MODELS: tuple = tuple(MODEL_TABLE)
 
 
 def fdm_available() -> bool:
-    """True when the JSBSim backend (and the jsbsim wheel) can be imported."""
-    try:
-        import fwca_fdm.sim.jsbsim_backend  # noqa: F401
-    except ImportError:
-        return False
+    """True: the JSBSim backend is a dependency (kept for callers; the registry imports it)."""
     return True
 
 
-def make_backend(model: str, scenario: Scenario, variant: Law) -> Backend:
-    """Backend by model name (one of :data:`MODELS`).
+def model_entry(model: str) -> Model:
+    """The registry entry of ``model``.
 
-    The JSBSim backend is imported only when asked for, so the kinematic model
-    works on a machine without the jsbsim wheel (not to dodge an import cycle).
+    Raises
+    ------
+    InputError
+        Unknown model (naming the known ones).
     """
+    try:
+        return MODEL_TABLE[model]
+    except KeyError:
+        raise InputError(f"unknown model {model!r} (known: {', '.join(MODELS)})", key="model") from None
+
+
+def make_backend(model: str, scenario: Scenario, variant: Law) -> Backend:
+    """Backend by model name (one of :data:`MODELS`)."""
+    entry = model_entry(model)
     params = flown_params(scenario, variant)
     # the parse may have left the stored-log and FDM bounds to the run (a dense-path scenario);
     # this path keeps every sample, so check them before anything is built
     B.check_work(duration_s=scenario.duration_s, control_period_s=params.control_period_s,
-                 n_uav=scenario.n, fdm_rate_hz=scenario.fdm.rate_hz, stored_log=True, fdm=model == "fdm",
-                 dense_hint=model == "kinematic" and dense_refusal(scenario, variant) is None)
-    if model == "kinematic":
-        return KinematicBackend(scenario.positions_m(), scenario.headings_rad(), scenario.speeds_mps())
-    if model == "fdm":
-        from fwca_fdm.sim.jsbsim_backend import FdmBackend
-        return FdmBackend(scenario, params)
-    raise InputError(f"unknown model {model!r} (known: {', '.join(MODELS)})", key="model")
+                 n_uav=scenario.n, fdm_rate_hz=scenario.fdm.rate_hz, stored_log=True, fdm=entry.steps_fdm,
+                 dense_hint=not entry.steps_fdm and dense_refusal(scenario, variant) is None)
+    return entry.backend(scenario, params)
 
 
 def run_scenario(scenario: Scenario, model: str, variant: Law, *, progress=None,

@@ -142,6 +142,77 @@ class RunResult:
         return [traj, ctrl]
 
 
+@dataclass(frozen=True)
+class BatchResult:
+    """Summary of E runs, one entry per scenario, in input order.
+
+    Attributes
+    ----------
+    min_separation_m : ndarray, m, shape (E,)
+        Minimum horizontal separation over all pairs and the whole flight,
+        refined between log samples (``inf`` for a single UAV).
+    time_of_min_separation_s : ndarray, s, shape (E,)
+    min_pair : ndarray of int, shape (E, 2)
+        UAV indices (i < j) of that minimum; ``-1`` when there is no pair.
+    outcome : ndarray of Outcome, shape (E,)
+        ``Outcome.OK`` or the model failure; never ``LOSS_OF_SEPARATION``
+        (that is a judgement, not a simulation outcome).
+    reason : ndarray of str, shape (E,)
+        Failure reason, ``""`` when OK.
+    flown_s : ndarray, s, shape (E,)
+    danger_time_s : ndarray, s, shape (E,)
+        Time in danger mode, summed over the UAVs.
+    max_deviation_m : ndarray, m, shape (E,)
+        Largest cross-track distance of any UAV from its reference path.
+    """
+
+    min_separation_m: np.ndarray
+    time_of_min_separation_s: np.ndarray
+    min_pair: np.ndarray
+    outcome: np.ndarray
+    reason: np.ndarray
+    flown_s: np.ndarray
+    danger_time_s: np.ndarray
+    max_deviation_m: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.min_separation_m)
+
+
+def stack_summaries(rows) -> BatchResult:
+    """Stack :func:`summarise_run` dicts into a :class:`BatchResult`."""
+    def col(key, dtype):
+        return np.array([r[key] for r in rows], dtype=dtype)
+
+    return BatchResult(
+        min_separation_m=col("min_separation_m", float),
+        time_of_min_separation_s=col("time_of_min_separation_s", float),
+        min_pair=np.array([r["min_pair"] for r in rows], dtype=int).reshape(len(rows), 2),
+        outcome=col("outcome", object),
+        reason=col("reason", object),
+        flown_s=col("flown_s", float),
+        danger_time_s=col("danger_time_s", float),
+        max_deviation_m=col("max_deviation_m", float),
+    )
+
+
+def concat_in_order(parts: list, e: int) -> BatchResult:
+    """Reassemble ``[(indices, BatchResult), ...]`` into input order."""
+    out = {}
+    for name in BatchResult.__dataclass_fields__:
+        first = getattr(parts[0][1], name)
+        arr = np.empty((e,) + first.shape[1:], dtype=first.dtype)
+        for idx, res in parts:
+            arr[idx] = getattr(res, name)
+        out[name] = arr
+    return BatchResult(**out)
+
+
+def fields_to_result(fields: dict) -> BatchResult:
+    """A :class:`BatchResult` from a dict of its fields (extra keys ignored)."""
+    return BatchResult(**{k: fields[k] for k in BatchResult.__dataclass_fields__})
+
+
 def strict_json(obj):
     """``obj`` with every non-finite float (NaN, +-inf) replaced by None, numpy scalars as Python ones.
 

@@ -1,0 +1,183 @@
+"""The stages of one control period, one owner each: neighbours -> guidance -> law.
+
+A driver (the reference :class:`~fwca_fdm.sim.base.Simulator`, the lockstep FDM chunk) builds
+the stages a scenario asks for and calls them in order; it keeps only its own policy:
+
+* a **neighbour source** says what each UAV knows of the others: :class:`PerfectBroadcast`
+  (assumption 1; any leading axes, so a chunk of E encounters is one call) or the degraded
+  :class:`~fwca_fdm.sim.comms.Broadcast` (latency, drops, noise); the dense path's k-d tree
+  (:mod:`fwca_fdm.sim.dense`) gives sparse pairs instead;
+* a **guidance** object gives the safe-mode heading rate: :class:`L1Guidance` or
+  :class:`MpcPathGuidance`;
+* the **law** behind its interface (:class:`~fwca_fdm.law.interface.Law`);
+* the UDP agents (:class:`AgentStep`) replace all three with one agent per UAV.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from fwca_fdm.law.decide import Decision
+from fwca_fdm.law.interface import Law
+from fwca_fdm.law.params import LawParams
+from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.sim.agents import AgentNetwork
+from fwca_fdm.sim.comms import Broadcast
+from fwca_fdm.sim.guidance import PathSet, advance_segments, l1_command
+from fwca_fdm.sim.mpc import MpcGuidance
+
+
+class PerfectBroadcast:
+    """Assumption 1: every UAV knows every other's true state now (no history, no randomness)."""
+
+    def exchange(self, t_s: float, pos_m: np.ndarray, vel_mps: np.ndarray):
+        """What each UAV knows of the others.
+
+        Parameters
+        ----------
+        t_s : float, s
+        pos_m, vel_mps : ndarray, m and m/s, shape (..., n, 2)
+
+        Returns
+        -------
+        nb_pos_m, nb_vel_mps : ndarray, shape (..., n, n, 2)
+            ``[..., i, j]``: j as known to i (read-only views).
+        nb_valid : ndarray of bool, shape (..., n, n)
+            Everyone but oneself.
+        """
+        n = pos_m.shape[-2]
+        lead = pos_m.shape[:-2]
+        return (np.broadcast_to(pos_m[..., None, :, :], lead + (n, n, 2)),
+                np.broadcast_to(vel_mps[..., None, :, :], lead + (n, n, 2)),
+                np.broadcast_to(~np.eye(n, dtype=bool), lead + (n, n)))
+
+
+def neighbour_source(scenario: Scenario, period_s: float):
+    """The in-process neighbour source of a scenario's ``[comms]`` (seeded by ``scenario.seed``)."""
+    if scenario.comms.perfect:
+        return PerfectBroadcast()
+    return Broadcast(scenario.n, scenario.comms, period_s, np.random.default_rng(scenario.seed))
+
+
+class L1Guidance:
+    """L1 path following (:func:`~fwca_fdm.sim.guidance.l1_command`) on each UAV's path.
+
+    Parameters
+    ----------
+    paths : PathSet
+    l1_m : float or ndarray, m
+    omega_max_rps : float, rad/s
+    """
+
+    def __init__(self, paths: PathSet, l1_m, omega_max_rps: float):
+        self.paths, self.l1_m, self.omega_max_rps = paths, l1_m, omega_max_rps
+        self.seg_idx = np.zeros(len(paths.n_points), dtype=int)
+        #: per-period solve times (none: L1 is closed form)
+        self.solve_times_s = None
+
+    def command(self, t_s: float, pos_m, vel_mps, psi_rad, last_cmd_rps) -> np.ndarray:
+        """Safe-mode heading rates, rad/s, shape (n,)."""
+        self.seg_idx = advance_segments(pos_m, self.seg_idx, self.paths)
+        return l1_command(pos_m, vel_mps, self.seg_idx, self.paths, self.l1_m, self.omega_max_rps)
+
+    def diagnostics(self) -> dict:
+        """JSON-ready figures for the run's metrics (none for L1)."""
+        return {}
+
+
+class MpcPathGuidance(L1Guidance):
+    """Per-UAV MPC path following (:class:`~fwca_fdm.sim.mpc.MpcGuidance`), segments tracked as L1's."""
+
+    def __init__(self, scenario: Scenario, paths: PathSet, omega_max_rps: float, period_s: float):
+        super().__init__(paths, scenario.guidance.l1_m, omega_max_rps)
+        self.config = scenario.guidance.mpc
+        self.mpc = MpcGuidance([u.path_m for u in scenario.uavs], self.config, omega_max_rps, period_s)
+        self.solve_times_s = []
+
+    def command(self, t_s: float, pos_m, vel_mps, psi_rad, last_cmd_rps) -> np.ndarray:
+        self.seg_idx = advance_segments(pos_m, self.seg_idx, self.paths)
+        out = self.mpc.command(t_s, pos_m, vel_mps, psi_rad, self.seg_idx, last_cmd_rps)
+        self.solve_times_s.append(self.mpc.last_solve_s.copy())
+        return out
+
+    def diagnostics(self) -> dict:
+        fails = sum(c.failures for c in self.mpc.controllers)
+        return {"mpc": {"solver": "osqp", "horizon_steps": self.config.horizon_steps, "failed_solves": int(fails)}}
+
+
+def guidance_for(scenario: Scenario, paths: PathSet, params: LawParams):
+    """The guidance object of a scenario's ``[guidance]``."""
+    if scenario.guidance.kind == "mpc":
+        return MpcPathGuidance(scenario, paths, params.omega_max_rps, params.control_period_s)
+    return L1Guidance(paths, scenario.guidance.l1_m, params.omega_max_rps)
+
+
+class InProcessStep:
+    """Neighbours, guidance and the law in this process, on the navigation estimate.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    params : LawParams
+        As flown.
+    law : Law
+    paths : PathSet
+    """
+
+    def __init__(self, scenario: Scenario, params: LawParams, law: Law, paths: PathSet):
+        self.params, self.law = params, law
+        self.neighbours = neighbour_source(scenario, params.control_period_s)
+        self.guidance = guidance_for(scenario, paths, params)
+        self.law_state = law.initial_state(scenario.n)
+
+    @property
+    def solve_times_s(self):
+        """Per-period guidance solve times (MPC), or None."""
+        return self.guidance.solve_times_s
+
+    def step(self, k: int, t_s: float, pos_m, vel_mps, psi_rad, last_cmd_rps) -> tuple:
+        """One period's ``(omega_nominal_rps, Decision)``."""
+        nb_pos, nb_vel, nb_valid = self.neighbours.exchange(t_s, pos_m, vel_mps)
+        omega_nom = self.guidance.command(t_s, pos_m, vel_mps, psi_rad, last_cmd_rps)
+        dec = self.law.decide(pos_m, vel_mps, psi_rad, nb_pos, nb_vel, nb_valid, omega_nom, self.law_state,
+                              self.params)
+        self.law_state = dec.state
+        return omega_nom, dec
+
+    def diagnostics(self) -> dict:
+        return self.guidance.diagnostics()
+
+    def close(self) -> None:
+        """Nothing to release in process."""
+
+
+class AgentStep:
+    """One UDP agent per UAV: broadcast, guidance and law inside the agents (:mod:`fwca_fdm.sim.agents`)."""
+
+    def __init__(self, scenario: Scenario, params: LawParams, law: Law, paths: PathSet):
+        self.scenario = scenario
+        self.agents = AgentNetwork(scenario, params, law, paths)
+        self.solve_times_s = [] if scenario.guidance.kind == "mpc" else None
+
+    def step(self, k: int, t_s: float, pos_m, vel_mps, psi_rad, last_cmd_rps) -> tuple[np.ndarray, Decision]:
+        omega_nom, dec = self.agents.step(k, t_s, pos_m, vel_mps, psi_rad, last_cmd_rps)
+        if self.solve_times_s is not None:
+            self.solve_times_s.append(self.agents.solve_s)
+        return omega_nom, dec
+
+    def diagnostics(self) -> dict:
+        out = {"comms": self.agents.report()}
+        if self.solve_times_s is not None:
+            fails = sum(a.mpc.failures for a in self.agents.agents)
+            out["mpc"] = {"solver": "osqp", "horizon_steps": self.scenario.guidance.mpc.horizon_steps,
+                          "failed_solves": int(fails)}
+        return out
+
+    def close(self) -> None:
+        """End the agents and close their sockets (idempotent)."""
+        self.agents.close()
+
+
+def period_step(scenario: Scenario, params: LawParams, law: Law, paths: PathSet):
+    """The per-period decision stage a scenario asks for (UDP agents or in process)."""
+    cls = AgentStep if scenario.comms.transport == "udp" else InProcessStep
+    return cls(scenario, params, law, paths)
