@@ -124,8 +124,8 @@ def test_retiring_recovered_encounters_changes_nothing(monkeypatch):
     scs = to_scenarios(cfg, enc)
     scs = [scs[i] for i in np.flatnonzero(np.abs(enc.miss_m[:, 0]) < 60.0)[:12]]
     retired = []
-    real = bk._recovered
-    monkeypatch.setattr(bk, "_recovered", lambda *a, **k: retired.append(int(real(*a, **k).sum())) or real(*a, **k))
+    real = bk.recovered
+    monkeypatch.setattr(bk, "recovered", lambda *a, **k: retired.append(int(real(*a, **k).sum())) or real(*a, **k))
     for vname in ("paper", "combined"):
         v = get_variant(vname)
         _assert_same(run_batch(scs, "kinematic", v), run_batch_reference(scs, "kinematic", v))

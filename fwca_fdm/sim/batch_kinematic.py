@@ -33,7 +33,9 @@ from fwca_fdm.sim.kinematic import arc_samples
 from fwca_fdm.sim.outcome import Outcome
 from fwca_fdm.sim.pipeline import PerfectBroadcast
 from fwca_fdm.sim.result import BatchResult, concat_in_order, fields_to_result
-from fwca_fdm.sim.separation import norm2, refine_minima
+from fwca_fdm.sim.retirement import recovered
+from fwca_fdm.sim.separation import norm2
+from fwca_fdm.sim.streaming import DensePairMinima
 from fwca_fdm.sim.timegrid import LOG_RATE_HZ, TimeGrid
 
 
@@ -189,100 +191,7 @@ def _cross_track(pos, feet, rows=None):
     return cross_track_m(pos.reshape(s_, r * n, 2), *flat).reshape(s_, r, n)
 
 
-class _StreamingMinimum:
-    """Sampled minimum of |rel| per (encounter, pair) and its neighbouring samples.
-
-    Keeps what :func:`~fwca_fdm.sim.separation.refine_minimum` needs: the
-    relative position at the first sample of the minimum and one sample either
-    side, with their times.
-    """
-
-    def __init__(self, rel0: np.ndarray):
-        shape = rel0.shape[:-1]
-        self.best = norm2(rel0)
-        self.t_at = np.zeros(shape)
-        self.rel_at, self.rel_prev, self.rel_next = rel0.copy(), np.zeros_like(rel0), np.zeros_like(rel0)
-        self.t_prev, self.t_next = np.zeros(shape), np.zeros(shape)
-        self.has_prev = np.zeros(shape, dtype=bool)
-        self.has_next = np.zeros(shape, dtype=bool)
-        #: the sample after the minimum has not been seen yet
-        self.pending = np.ones(shape, dtype=bool)
-
-    def update(self, rows, rel, rel_before, t_block, t_before, live):
-        """Take a block of samples of some encounters.
-
-        Parameters
-        ----------
-        rows : ndarray of int, shape (Ea,)
-            Encounters in the block.
-        rel : ndarray, m, shape (S, Ea, P, 2)
-            Relative positions at the block's samples.
-        rel_before : ndarray, m, shape (Ea, P, 2)
-            Relative position at the sample just before the block.
-        t_block : ndarray, s, shape (S,)
-        t_before : float, s
-        live : ndarray of bool, shape (Ea, 1)
-            Encounters still flying.
-        """
-        n_sub = rel.shape[0]
-        sep = norm2(rel)
-        pending = self.pending[rows]
-        fill = pending & live
-        rel_next = np.where(fill[..., None], rel[0], self.rel_next[rows])
-        t_next = np.where(fill, t_block[0], self.t_next[rows])
-        has_next = self.has_next[rows] | fill
-        pending = pending & ~live
-        kb = np.argmin(sep, axis=0)
-        mb = np.take_along_axis(sep, kb[None], axis=0)[0]
-        best = self.best[rows]
-        upd = live & (mb < best)
-        rel_at, rel_prev = self.rel_at[rows], self.rel_prev[rows]
-        t_at, t_prev = self.t_at[rows], self.t_prev[rows]
-        has_prev = self.has_prev[rows]
-        if upd.any():
-            def gather(idx):
-                return np.take_along_axis(rel, idx[None, ..., None], axis=0)[0]
-            nxt_ok = kb < n_sub - 1
-            prev = np.where((kb > 0)[..., None], gather(np.maximum(kb - 1, 0)), rel_before)
-            rel_at = np.where(upd[..., None], gather(kb), rel_at)
-            rel_prev = np.where(upd[..., None], prev, rel_prev)
-            rel_next = np.where((upd & nxt_ok)[..., None], gather(np.minimum(kb + 1, n_sub - 1)), rel_next)
-            t_prev = np.where(upd, np.where(kb > 0, t_block[np.maximum(kb - 1, 0)], t_before), t_prev)
-            t_next = np.where(upd & nxt_ok, t_block[np.minimum(kb + 1, n_sub - 1)], t_next)
-            t_at = np.where(upd, t_block[kb], t_at)
-            best = np.where(upd, mb, best)
-            has_prev = has_prev | upd
-            has_next = np.where(upd, nxt_ok, has_next)
-            pending = np.where(upd, ~nxt_ok, pending)
-        self.rel_at[rows], self.rel_prev[rows], self.rel_next[rows] = rel_at, rel_prev, rel_next
-        self.t_at[rows], self.t_prev[rows], self.t_next[rows] = t_at, t_prev, t_next
-        self.best[rows], self.has_prev[rows], self.has_next[rows] = best, has_prev, has_next
-        self.pending[rows] = pending
-        return upd
-
-    def take_end_samples(self, rows, mask, rel_end, sep_end, t_end):
-        """The block's last sample is its minimum (monotone approach) and a new best for ``mask`` pairs.
-
-        ``mask``, ``rel_end``, ``sep_end`` are over the encounters ``rows``. The sample
-        before it is left to the caller (``rel_prev`` is filled later).
-        """
-        self.best[rows] = np.where(mask, sep_end, self.best[rows])
-        self.rel_at[rows] = np.where(mask[..., None], rel_end, self.rel_at[rows])
-        self.t_at[rows] = np.where(mask, t_end, self.t_at[rows])
-        self.has_prev[rows] |= mask
-        self.has_next[rows] &= ~mask
-        self.pending[rows] |= mask
-
-    def refined(self):
-        """Refined minimum distance and time per (encounter, pair)."""
-        shape = self.best.shape
-        flat = lambda a: a.reshape(-1, *a.shape[len(shape):])
-        d, t = refine_minima(flat(self.rel_prev), flat(self.has_prev), flat(self.rel_at), flat(self.rel_next),
-                       flat(self.has_next), flat(self.t_prev), flat(self.t_at), flat(self.t_next))
-        return d.reshape(shape), t.reshape(shape)
-
-
-def _fill_prev(smin: _StreamingMinimum, ids, mask, prev, iu, ju, tau, n_sub: int) -> None:
+def _fill_prev(smin: DensePairMinima, ids, mask, prev, iu, ju, tau, n_sub: int) -> None:
     """Sample ``n_sub - 1`` of the period ``prev`` for the pairs in ``mask`` (their ``rel_prev``).
 
     ``mask`` and ``prev`` are over the working rows ``ids``.
@@ -295,48 +204,6 @@ def _fill_prev(smin: _StreamingMinimum, ids, mask, prev, iu, ju, tau, n_sub: int
     g = ids[rows]
     smin.rel_prev[g] = np.where(m[..., None], rel, smin.rel_prev[g])
     smin.t_prev[g] = np.where(m, t_block[n_sub - 2], smin.t_prev[g])
-
-
-def _recovered(w: dict, pos, psi, max_dev, floor_m, l1_m: float, t_rem_s: float, iu, ju) -> np.ndarray:
-    """Encounters whose results can no longer change: every UAV is recovering onto its
-    (one-segment) path and every pair stays beyond ``floor_m`` for the rest of the flight.
-
-    Near the path L1 guidance is the damped oscillator ``y'' + (2V/L1) y' + (2V^2/L1^2) y = 0``
-    (zeta = 1/sqrt 2, omega_n = sqrt 2 V / L1) in the signed cross-track ``y``, with
-    ``y' = V sin chi`` (``chi`` heading error), so ``|y(t)| <= A = sqrt(y^2 + (y + L1 sin chi)^2)``
-    for all later t and ``|chi| <= sqrt 2 A / L1``. A UAV qualifies when ``|y| <= L1 / 10``,
-    ``|chi| <= 0.1`` (linear regime) and ``1.5 A`` stays below the encounter's deviation so far;
-    a pair when its foot points separate along the straight paths and their distance minus
-    ``1.5 A`` of each UAV and the along-track lag ``V t_rem (1 - cos chi_max)`` stays above
-    ``floor_m`` + 1 m (then the law is never consulted again and the minimum cannot drop).
-
-    Parameters
-    ----------
-    w : dict
-        Working set (``seg_start``, ``l1_dir``, ``speed``; shapes (W, n, ...)).
-    pos : ndarray, m, shape (W, n, 2)
-    psi : ndarray, rad, shape (W, n)
-    max_dev : ndarray, m, shape (W,)
-    floor_m : ndarray, m, shape (W, P)
-    l1_m : float, m
-    t_rem_s : float, s
-    """
-    d = w["l1_dir"]
-    r = pos - w["seg_start"]
-    along = r[..., 0] * d[..., 0] + r[..., 1] * d[..., 1]
-    y = d[..., 0] * r[..., 1] - d[..., 1] * r[..., 0]
-    chi = np.mod(psi - np.arctan2(d[..., 1], d[..., 0]) + np.pi, 2.0 * np.pi) - np.pi
-    amp = 1.5 * np.sqrt(y * y + (y + l1_m * np.sin(chi)) ** 2)
-    uav_ok = (along > 0.0) & (np.abs(y) <= 0.1 * l1_m) & (np.abs(chi) <= 0.1) & (amp + 1e-6 <= max_dev[:, None])
-    lag = w["speed"] * t_rem_s * (1.0 - np.cos(np.minimum(np.pi / 2.0, np.sqrt(2.0) * amp / l1_m)))
-    foot = w["seg_start"] + along[..., None] * d
-    r0 = foot[:, iu] - foot[:, ju]
-    v = w["speed"][..., None] * d
-    v0 = v[:, iu] - v[:, ju]
-    apart = (r0[..., 0] * v0[..., 0] + r0[..., 1] * v0[..., 1]) > 0.0
-    margin = norm2(r0) - amp[:, iu] - amp[:, ju] - lag[:, iu] - lag[:, ju]
-    pair_ok = apart & (margin >= floor_m + 1.0)
-    return uav_ok.all(axis=1) & pair_ok.all(axis=1)
 
 
 #: retire finished encounters every this many periods
@@ -366,7 +233,7 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
       straight on its (one-segment) path with every pair beyond R_c^o and
       separating, or every UAV is in the linear regime of its L1 recovery with a
       bounded future deviation and every pair provably stays beyond R_c^o and
-      its minimum (:func:`_recovered`).
+      its minimum (:func:`~fwca_fdm.sim.retirement.recovered`).
 
     Parameters
     ----------
@@ -426,7 +293,7 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
     w["sep"] = norm2(w["rel"])
     dev0 = _cross_track(w["pos"][None], feet)[0]
     w["dev"] = dev0
-    smin = _StreamingMinimum(w["rel"])
+    smin = DensePairMinima(w["rel"])
     missing = np.zeros(smin.best.shape, dtype=bool)
     max_dev = dev0.max(axis=1)
     danger_count = np.zeros(e, dtype=np.int64)
@@ -538,9 +405,9 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
             quiet = live & ~w["latch"].any(axis=(1, 2)) & ~smin.pending[ids].any(axis=1)
             on_path = (quiet & (new_sep > r_law).all(axis=1) & (rdot > 0.0).all(axis=1)
                        & (np.abs(omega) <= 1e-12).all(axis=1) & (new_dev <= 1e-9).all(axis=1))
-            recovered = quiet & _recovered(w, new_pos, new_psi, max_dev[ids], np.maximum(smin.best[ids], r_law),
-                                           l1_m, t_final - t_block[-1], iu, ju)
-            done = on_path | recovered
+            settled = quiet & recovered(w, new_pos, new_psi, max_dev[ids], np.maximum(smin.best[ids], r_law),
+                                         l1_m, t_final - t_block[-1], iu, ju)
+            done = on_path | settled
             flown[ids[done]] = t_final
             drop |= done
         if drop.any():

@@ -10,13 +10,13 @@ fast path's figures equal the reference's.
   samples for the closed-form refinement between samples
   (:func:`~fwca_fdm.sim.separation.refine_minima`). Pairs are sparse (a key per
   pair), so only pairs that were ever close cost memory.
+* :class:`DensePairMinima`: the same minimum in a dense (encounter, pair) layout, for the
+  vectorised kinematic chunk (it skips samples that cannot lower a minimum).
 * :func:`best_pair`: the run's minimum over pairs (one tie-break rule).
 * :class:`PathDeviation`: largest cross-track distance of each UAV from its
   reference path (:meth:`~fwca_fdm.sim.guidance.PathSet.cross_track_m`).
 
 The time of a fine sample is :func:`~fwca_fdm.sim.timegrid.fine_time_s` (the one time grid).
-The vectorised kinematic chunk keeps its own dense-layout minimum (it skips samples that cannot
-lower a minimum) but refines with the same function.
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fwca_fdm.sim.guidance import PathSet
-from fwca_fdm.sim.separation import refine_minima
+from fwca_fdm.sim.separation import norm2, refine_minima
 from fwca_fdm.sim.timegrid import fine_time_s
 
 
@@ -250,6 +250,101 @@ def log_separation(t_s: np.ndarray, pos_m: np.ndarray, nmac_m: float = 0.0) -> L
     slot = np.searchsorted(iu * n + ju, at)
     full_d[slot], full_t[slot] = dist, tmin
     return LogSeparation(iu, ju, full_d, full_t, below_pair, below_any)
+
+
+class DensePairMinima:
+    """Sampled minimum of |rel| per (encounter, pair) and its neighbouring samples (dense layout).
+
+    The vectorised kinematic chunk's tracker: every pair of every encounter has a slot (shape
+    (E, P)), blocks may cover only some encounters, and the chunk may hand it a block's last
+    sample alone (:meth:`take_end_samples`) when the samples before it cannot be lower. Keeps
+    what :func:`~fwca_fdm.sim.separation.refine_minima` needs: the relative position at the
+    first sample of the minimum and one sample either side, with their times.
+    """
+
+    def __init__(self, rel0: np.ndarray):
+        shape = rel0.shape[:-1]
+        self.best = norm2(rel0)
+        self.t_at = np.zeros(shape)
+        self.rel_at, self.rel_prev, self.rel_next = rel0.copy(), np.zeros_like(rel0), np.zeros_like(rel0)
+        self.t_prev, self.t_next = np.zeros(shape), np.zeros(shape)
+        self.has_prev = np.zeros(shape, dtype=bool)
+        self.has_next = np.zeros(shape, dtype=bool)
+        #: the sample after the minimum has not been seen yet
+        self.pending = np.ones(shape, dtype=bool)
+
+    def update(self, rows, rel, rel_before, t_block, t_before, live):
+        """Take a block of samples of some encounters.
+
+        Parameters
+        ----------
+        rows : ndarray of int, shape (Ea,)
+            Encounters in the block.
+        rel : ndarray, m, shape (S, Ea, P, 2)
+            Relative positions at the block's samples.
+        rel_before : ndarray, m, shape (Ea, P, 2)
+            Relative position at the sample just before the block.
+        t_block : ndarray, s, shape (S,)
+        t_before : float, s
+        live : ndarray of bool, shape (Ea, 1)
+            Encounters still flying.
+        """
+        n_sub = rel.shape[0]
+        sep = norm2(rel)
+        pending = self.pending[rows]
+        fill = pending & live
+        rel_next = np.where(fill[..., None], rel[0], self.rel_next[rows])
+        t_next = np.where(fill, t_block[0], self.t_next[rows])
+        has_next = self.has_next[rows] | fill
+        pending = pending & ~live
+        kb = np.argmin(sep, axis=0)
+        mb = np.take_along_axis(sep, kb[None], axis=0)[0]
+        best = self.best[rows]
+        upd = live & (mb < best)
+        rel_at, rel_prev = self.rel_at[rows], self.rel_prev[rows]
+        t_at, t_prev = self.t_at[rows], self.t_prev[rows]
+        has_prev = self.has_prev[rows]
+        if upd.any():
+            def gather(idx):
+                return np.take_along_axis(rel, idx[None, ..., None], axis=0)[0]
+            nxt_ok = kb < n_sub - 1
+            prev = np.where((kb > 0)[..., None], gather(np.maximum(kb - 1, 0)), rel_before)
+            rel_at = np.where(upd[..., None], gather(kb), rel_at)
+            rel_prev = np.where(upd[..., None], prev, rel_prev)
+            rel_next = np.where((upd & nxt_ok)[..., None], gather(np.minimum(kb + 1, n_sub - 1)), rel_next)
+            t_prev = np.where(upd, np.where(kb > 0, t_block[np.maximum(kb - 1, 0)], t_before), t_prev)
+            t_next = np.where(upd & nxt_ok, t_block[np.minimum(kb + 1, n_sub - 1)], t_next)
+            t_at = np.where(upd, t_block[kb], t_at)
+            best = np.where(upd, mb, best)
+            has_prev = has_prev | upd
+            has_next = np.where(upd, nxt_ok, has_next)
+            pending = np.where(upd, ~nxt_ok, pending)
+        self.rel_at[rows], self.rel_prev[rows], self.rel_next[rows] = rel_at, rel_prev, rel_next
+        self.t_at[rows], self.t_prev[rows], self.t_next[rows] = t_at, t_prev, t_next
+        self.best[rows], self.has_prev[rows], self.has_next[rows] = best, has_prev, has_next
+        self.pending[rows] = pending
+        return upd
+
+    def take_end_samples(self, rows, mask, rel_end, sep_end, t_end):
+        """The block's last sample is its minimum (monotone approach) and a new best for ``mask`` pairs.
+
+        ``mask``, ``rel_end``, ``sep_end`` are over the encounters ``rows``. The sample
+        before it is left to the caller (``rel_prev`` is filled later).
+        """
+        self.best[rows] = np.where(mask, sep_end, self.best[rows])
+        self.rel_at[rows] = np.where(mask[..., None], rel_end, self.rel_at[rows])
+        self.t_at[rows] = np.where(mask, t_end, self.t_at[rows])
+        self.has_prev[rows] |= mask
+        self.has_next[rows] &= ~mask
+        self.pending[rows] |= mask
+
+    def refined(self):
+        """Refined minimum distance and time per (encounter, pair)."""
+        shape = self.best.shape
+        flat = lambda a: a.reshape(-1, *a.shape[len(shape):])
+        d, t = refine_minima(flat(self.rel_prev), flat(self.has_prev), flat(self.rel_at), flat(self.rel_next),
+                       flat(self.has_next), flat(self.t_prev), flat(self.t_at), flat(self.t_next))
+        return d.reshape(shape), t.reshape(shape)
 
 
 class PathDeviation:
