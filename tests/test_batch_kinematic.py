@@ -88,7 +88,7 @@ def test_non_finite_state_is_a_failed_run():
     paper = get_variant("paper")
     out = fly_chunk(replace(ch, speed_mps=speed), paper.effective_params(cfg.params), paper, 20.0, 80.0)
     assert out["outcome"][1] is Outcome.NON_FINITE and "non-finite" in out["reason"][1]
-    assert out["flown_s"][1] == pytest.approx(0.1)
+    assert out["flown_s"][1] == 0.0  # as the reference: the period that failed is not flown
     assert out["outcome"][0] is Outcome.OK and out["flown_s"][0] == pytest.approx(20.0)
 
 
@@ -184,7 +184,7 @@ def test_non_finite_state_on_polylines_is_a_failed_run(name):
                     scs[0].guidance.l1_m)
     ref = run_batch_reference([scs[0], scs[2]], "kinematic", law)
     assert out["outcome"][1] is Outcome.NON_FINITE and "non-finite" in out["reason"][1]
-    assert out["flown_s"][1] == pytest.approx(0.1) and out["danger_time_s"][1] == 0.0
+    assert out["flown_s"][1] == 0.0 and out["danger_time_s"][1] == 0.0
     for f in FIELDS:
         np.testing.assert_allclose(out[f][[0, 2]], getattr(ref, f), rtol=0, atol=TOL, err_msg=f)
 

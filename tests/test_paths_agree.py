@@ -137,3 +137,25 @@ def test_stored_log_path_kept_when_it_holds_the_run():
     big = parse_scenario(dense_scenario(200, seed=1, duration_s=10.0))
     with pytest.raises(InputError, match="too much work.*dense path"):
         use_dense(big, "kinematic", variant=get_law("mvp"))
+
+
+# ---------------------------------------------------------------- one finite-state check
+def _with_nan_speed(sc, uav: int):
+    uavs = list(sc.uavs)
+    uavs[uav] = replace(uavs[uav], speed_mps=float("nan"))
+    return replace(sc, name=sc.name + "_nan", uavs=tuple(uavs))
+
+
+def test_a_non_finite_encounter_ends_alike_on_every_kinematic_path():
+    base = load_scenario("crossing_90")
+    bad = _with_nan_speed(base, 1)
+    law = get_law("paper")
+    ref = run_batch_reference([base, bad, base], "kinematic", law)
+    fast = run_batch([base, bad, base], "kinematic", law)
+    assert ref.outcome[1] is Outcome.NON_FINITE and ref.reason[1] == "non-finite position of UAV B"
+    assert list(fast.outcome) == list(ref.outcome) and list(fast.reason) == list(ref.reason)
+    np.testing.assert_array_equal(fast.flown_s, ref.flown_s)  # the failed period is not flown
+    assert ref.flown_s[1] == 0.0
+    dense = run_dense(bad, law, DenseOptions(log_interval_s=None))
+    assert (dense.outcome, dense.reason, dense.flown_s) == (ref.outcome[1], ref.reason[1], ref.flown_s[1])
+    assert dense.summary()["status"] == Outcome.NON_FINITE.value

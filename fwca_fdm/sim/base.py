@@ -111,20 +111,21 @@ class Backend(ABC):
         return {}
 
 
-def _non_finite(log: StepLog, omega_cmd_rps: np.ndarray, ids: list) -> str:
-    """Why a step's state or command is not finite (``""`` when all is finite).
+def first_non_finite(channels, ids) -> str:
+    """Why a period's channels are not finite: ``"non-finite <channel> of UAV <id>"``, or ``""``.
 
-    Checked in every model after every step, so a NaN or an overflow ends the
-    run as :attr:`Outcome.NON_FINITE` instead of flowing into the metrics.
+    The one finite-state check of every kinematic and FDM path: a NaN or an overflow ends the
+    run as :attr:`Outcome.NON_FINITE` (the period is not logged) instead of flowing into the
+    metrics.
+
+    Parameters
+    ----------
+    channels : sequence of (str, ndarray of shape (n, ...))
+        In the order they are reported: position, velocity, heading, logged position,
+        commanded heading rate, then backend extras.
+    ids : sequence of str
+        UAV ids (``#i`` past its end).
     """
-    arrays = [log.state.pos_m, log.state.vel_mps, log.state.psi_rad, log.sub_pos_m, omega_cmd_rps,
-              *log.extras.values()]
-    if np.isfinite(np.concatenate([np.ravel(a) for a in arrays]).astype(float)).all():
-        return ""  # the every-step case: one pass; the per-channel search below only names a failure
-    channels = [("position", log.state.pos_m), ("velocity", log.state.vel_mps),
-                ("heading", log.state.psi_rad), ("logged position", np.moveaxis(log.sub_pos_m, 1, 0)),
-                ("commanded heading rate", np.asarray(omega_cmd_rps))]
-    channels += [(k, np.asarray(v)) for k, v in sorted(log.extras.items())]
     for what, arr in channels:
         arr = np.asarray(arr, dtype=float)
         if np.all(np.isfinite(arr)):
@@ -134,6 +135,31 @@ def _non_finite(log: StepLog, omega_cmd_rps: np.ndarray, ids: list) -> str:
         uid = ids[i] if i < len(ids) else f"#{i}"
         return f"non-finite {what} of UAV {uid}"
     return ""
+
+
+def period_channels(pos_m, vel_mps, psi_rad, sub_pos_m, omega_cmd_rps, extras=None) -> list:
+    """The channels :func:`first_non_finite` checks after one period, in its order.
+
+    Parameters
+    ----------
+    pos_m, vel_mps : ndarray, shape (n, 2)
+    psi_rad, omega_cmd_rps : ndarray, shape (n,)
+    sub_pos_m : ndarray, m, shape (n_sub, n, 2)
+    extras : dict of str -> ndarray, shape (n,), or None
+    """
+    channels = [("position", pos_m), ("velocity", vel_mps), ("heading", psi_rad),
+                ("logged position", np.moveaxis(sub_pos_m, 1, 0)), ("commanded heading rate", omega_cmd_rps)]
+    return channels + [(k, v) for k, v in sorted((extras or {}).items())]
+
+
+def _non_finite(log: StepLog, omega_cmd_rps: np.ndarray, ids: list) -> str:
+    """:func:`first_non_finite` of a step's log and command (``""`` when all is finite)."""
+    arrays = [log.state.pos_m, log.state.vel_mps, log.state.psi_rad, log.sub_pos_m, omega_cmd_rps,
+              *log.extras.values()]
+    if np.isfinite(np.concatenate([np.ravel(a) for a in arrays]).astype(float)).all():
+        return ""  # the every-step case: one pass; the per-channel search below only names a failure
+    return first_non_finite(period_channels(log.state.pos_m, log.state.vel_mps, log.state.psi_rad, log.sub_pos_m,
+                                            omega_cmd_rps, log.extras), ids)
 
 
 class Simulator:

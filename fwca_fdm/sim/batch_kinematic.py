@@ -28,6 +28,7 @@ from fwca_fdm.law.params import LawParams
 from fwca_fdm.law.variants import Variant
 from fwca_fdm.scenario.schema import Scenario
 from fwca_fdm.sim.guidance import PathSet, advance_segments, cross_track_m, l1_command, l1_command_line
+from fwca_fdm.sim.base import first_non_finite, period_channels
 from fwca_fdm.sim.flown import flown_params
 from fwca_fdm.sim.kinematic import arc_samples
 from fwca_fdm.sim.outcome import Outcome
@@ -54,6 +55,8 @@ class KinematicChunk:
         Waypoints, padded by repeating the last one.
     path_n_points : ndarray of int, shape (E, n)
         Real number of waypoints of each path (>= 2).
+    uav_ids : tuple of tuple of str
+        UAV ids of each encounter (failure reasons name them); empty: ``#i``.
     """
 
     pos_m: np.ndarray
@@ -61,6 +64,7 @@ class KinematicChunk:
     speed_mps: np.ndarray
     path_points_m: np.ndarray
     path_n_points: np.ndarray
+    uav_ids: tuple = ()
 
     @property
     def shape(self) -> tuple:
@@ -82,7 +86,8 @@ class KinematicChunk:
                 npts[a, i] = len(p)
         return cls(np.array([sc.positions_m() for sc in scenarios]).reshape(e, n, 2),
                    np.array([sc.headings_rad() for sc in scenarios]).reshape(e, n),
-                   np.array([sc.speeds_mps() for sc in scenarios]).reshape(e, n), pts, npts)
+                   np.array([sc.speeds_mps() for sc in scenarios]).reshape(e, n), pts, npts,
+                   tuple(tuple(sc.ids) for sc in scenarios))
 
 
 def homogeneity_key(scenario: Scenario, law: Law) -> tuple:
@@ -299,7 +304,7 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
     danger_count = np.zeros(e, dtype=np.int64)
     alive = np.ones(e, dtype=bool)
     flown = np.zeros(e)
-    fail_t = np.full(e, np.nan)
+    reason = np.array([""] * e, dtype=object)
     t_before = 0.0
     prev = None
 
@@ -387,11 +392,12 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
             smin.take_end_samples(ids[t_rows], take[t_rows], new_rel[t_rows], new_sep[t_rows], t_block[-1])
         prev = (pos, psi, omega, speed, t_block)
         t_before = t_block[-1]
-        flown[ids] = np.where(live, t_block[-1], flown[ids])
         w.update(pos=new_pos, psi=new_psi, vel=new_vel, rel=new_rel, sep=new_sep)
         if one_segment:
             w["dev"] = new_dev
         finite = np.isfinite(new_pos).all(axis=(1, 2)) & np.isfinite(new_psi).all(axis=1)
+        # as the reference, a period with a non-finite state is not flown (not logged)
+        flown[ids] = np.where(live & finite, t_block[-1], flown[ids])
         # as the reference, danger counts in logged periods only (not in the one that failed)
         danger_count[ids] += np.where(live & finite, n_danger, 0)
         newly = live & ~finite
@@ -399,7 +405,11 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
         # paths (polylines keep their segment index over the whole chunk); the others stay masked
         drop = newly & (paper and one_segment)
         if newly.any():
-            fail_t[ids[newly]] = t_block[-1]
+            for r in np.flatnonzero(newly):
+                sub = arc_samples(pos[r], psi[r], omega[r], speed[r], tau)[0]
+                names = chunk.uav_ids[ids[r]] if chunk.uav_ids else ()
+                reason[ids[r]] = first_non_finite(
+                    period_channels(new_pos[r], new_vel[r], new_psi[r], sub, omega[r]), names) or "non-finite state"
             alive[ids[newly]] = False
         if paper and one_segment and k % _RETIRE_EVERY == _RETIRE_EVERY - 1 and k < n_periods - 1:
             quiet = live & ~w["latch"].any(axis=(1, 2)) & ~smin.pending[ids].any(axis=1)
@@ -431,8 +441,6 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
     pair = np.argmin(d_ref, axis=1)
     rows = np.arange(e)
     outcome = np.array([Outcome.OK if a else Outcome.NON_FINITE for a in alive], dtype=object)
-    reason = np.array(["" if a else f"non-finite kinematic state at t = {t:.2f} s"
-                       for a, t in zip(alive, fail_t)], dtype=object)
     return {
         "min_separation_m": d_ref[rows, pair],
         "time_of_min_separation_s": t_ref[rows, pair],

@@ -37,6 +37,7 @@ from fwca_fdm.output import output_transaction
 from fwca_fdm.scenario import bounds as B
 from fwca_fdm.scenario.judge import Judge
 from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.sim.base import first_non_finite, period_channels
 from fwca_fdm.sim.flown import flown_params
 from fwca_fdm.sim.guidance import PathSet
 from fwca_fdm.sim.kinematic import KinematicBackend, arc_samples
@@ -330,6 +331,14 @@ class DenseSimulator:
         t3, c3 = time.perf_counter(), time.thread_time()
         # Fine samples inside the period (metrics only).
         inner_pos, inner_psi = arc_samples(be.pos_m, be.psi_rad, omega, be.speed_mps, tau[:-1])
+        if not (np.isfinite(end_pos).all() and np.isfinite(end_psi).all() and np.isfinite(inner_pos).all()):
+            # the reference's rule: the period is not logged, the run ends NON_FINITE
+            end_vel = be.speed_mps[:, None] * np.stack([np.cos(end_psi[0]), np.sin(end_psi[0])], axis=-1)
+            self.outcome = Outcome.NON_FINITE
+            self.reason = first_non_finite(period_channels(end_pos[0], end_vel, end_psi[0],
+                                                           np.concatenate([inner_pos, end_pos]), omega),
+                                           self.scenario.ids)
+            return
         be.pos_m, be.psi_rad = end_pos[0].copy(), end_psi[0].copy()
         base = self.k * self.n_sub
         block = np.concatenate([st.pos_m[None], inner_pos, end_pos], axis=0)
@@ -352,9 +361,6 @@ class DenseSimulator:
             self._t_log.append(float(fine_time_s(base + self.n_sub, self.period_s, self.n_sub)))
             self._pos_log.append(end_pos.copy())
             self._psi_log.append(end_psi.copy())
-        failed, reason = self.backend.health()
-        if failed is not None:
-            self.outcome, self.reason = failed, reason
         t4, c4 = time.perf_counter(), time.thread_time()
         for key, dt, dc in (("detect", t1 - t0, c1 - c0), ("law", t2 - t1, c2 - c1), ("integrate", t3 - t2, c3 - c2),
                             ("track", t4 - t3, c4 - c3)):
