@@ -213,9 +213,13 @@ def l1_heading_rate(pos_m, vel_mps, target_m, omega_max_rps: float):
 
 
 def _foot(pos_m, start, delta, len2, upper):
-    """Foot parameter on each segment and the distance to it, shapes (S, N, k-1)."""
+    """Foot parameter on each segment and the distance to it, shapes (S, N, k-1).
+
+    ``upper=None``: every segment is a path's last (one-segment paths), extended.
+    """
     rel = pos_m[:, :, None, :] - start[None]
-    t = np.clip((rel[..., 0] * delta[..., 0] + rel[..., 1] * delta[..., 1]) / len2, 0.0, upper)
+    t = (rel[..., 0] * delta[..., 0] + rel[..., 1] * delta[..., 1]) / len2
+    t = np.maximum(t, 0.0) if upper is None else np.clip(t, 0.0, upper)
     return t, norm2(rel - t[..., None] * delta)
 
 
@@ -235,6 +239,8 @@ def cross_track_m(pos_m, start, delta, len2, upper, real) -> np.ndarray:
     -------
     dist_m : ndarray, m, shape (S, N)
     """
+    if start.shape[-2] == 1:  # one-segment paths: the ray, no padding (the kinematic chunk's hot case)
+        return _foot(pos_m, start, delta, len2, None)[1][..., 0]
     return np.where(real, _foot(pos_m, start, delta, len2, upper)[1], np.inf).min(axis=-1)
 
 
