@@ -16,6 +16,7 @@ from fwca_fdm.campaign.config import CampaignConfig
 from fwca_fdm.campaign.encounters import sample_chunk, to_scenarios
 from fwca_fdm.law.registry import get_law
 from fwca_fdm.sim.batch import BatchResult, run_batch, stack_summaries
+from fwca_fdm.sim.judging import judge_separations
 from fwca_fdm.sim.outcome import Outcome
 
 #: columns of a record, in order
@@ -77,6 +78,7 @@ def run_task(task: ChunkTask) -> dict:
         for vname in cfg.variants:
             res = fly(scenarios, model, get_law(vname))
             sep = res.min_separation_m
+            nmac, lowc = judge_separations(sep, cfg.judge)
             parts.append({
                 "chunk": np.full(e, task.index, dtype=np.int64), "encounter": enc.index.astype(np.int64),
                 "model": np.full(e, model, dtype=object), "variant": np.full(e, vname, dtype=object),
@@ -85,7 +87,7 @@ def run_task(task: ChunkTask) -> dict:
                 "speed_mps": enc.speed_mps, "heading_deg": np.degrees(enc.psi_rad), "miss_m": enc.miss_m,
                 "min_separation_m": sep.astype(float), "time_of_min_separation_s": res.time_of_min_separation_s,
                 "min_pair_i": res.min_pair[:, 0].astype(np.int64), "min_pair_j": res.min_pair[:, 1].astype(np.int64),
-                "nmac": sep < cfg.judge.nmac_m, "lowc": sep < cfg.judge.well_clear_m,
+                "nmac": nmac, "lowc": lowc,
                 "outcome": np.array([o.value for o in res.outcome], dtype=object),
                 "reason": np.array([str(r) for r in res.reason], dtype=object),
                 "max_deviation_m": res.max_deviation_m.astype(float), "danger_time_s": res.danger_time_s.astype(float),

@@ -44,6 +44,23 @@ def below_nmac(separation_m, judge: Judge):
     return np.asarray(separation_m) < judge.nmac_m
 
 
+def judge_separations(min_separation_m, judge: Judge) -> tuple:
+    """NMAC and loss-of-well-clear flags of many runs (a batch's encounter rows).
+
+    Parameters
+    ----------
+    min_separation_m : ndarray, m, shape (E,)
+    judge : Judge
+        The scenarios' or the campaign's ``[judge]``.
+
+    Returns
+    -------
+    nmac, well_clear_lost : ndarray of bool, shape (E,)
+    """
+    sep = np.asarray(min_separation_m, dtype=float)
+    return sep < judge.nmac_m, sep < judge.well_clear_m
+
+
 def judge_run(min_separation_m: float, judge: Judge, failure: Outcome | None = None) -> Verdict:
     """The verdict of one run.
 
@@ -55,8 +72,7 @@ def judge_run(min_separation_m: float, judge: Judge, failure: Outcome | None = N
     failure : Outcome or None
         The model's failure, if it failed.
     """
-    nmac = bool(min_separation_m < judge.nmac_m)
-    lost = bool(min_separation_m < judge.well_clear_m)
+    nmac, lost = (bool(x) for x in judge_separations(min_separation_m, judge))
     if failure is not None and failure.failed:
         outcome = failure
     else:
