@@ -15,7 +15,7 @@ import numpy as np
 
 from fwca_fdm.law.interface import Law
 from fwca_fdm.scenario.schema import Scenario
-from fwca_fdm.sim import batch_kinematic  # noqa: F401 - the kinematic driver (tests patch its fly_chunk)
+import fwca_fdm.sim.batch_kinematic as batch_kinematic  # noqa: F401 - the kinematic driver (tests patch it)
 from fwca_fdm.sim.lockstep_fdm import lockstep_compatible  # noqa: F401 - part of this module's API
 from fwca_fdm.sim.outcome import Outcome
 from fwca_fdm.sim.registry import model_entry, run_scenario

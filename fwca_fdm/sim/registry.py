@@ -14,12 +14,13 @@ from fwca_fdm.law.interface import Law
 from fwca_fdm.law.params import LawParams
 from fwca_fdm.scenario import bounds as B
 from fwca_fdm.scenario.schema import Scenario
-from fwca_fdm.sim import batch_kinematic, lockstep_fdm
 from fwca_fdm.sim.base import Backend, Simulator
+from fwca_fdm.sim.batch_kinematic import fly_batch as kinematic_batch
 from fwca_fdm.sim.dense import dense_refusal
 from fwca_fdm.sim.flown import flown_params
 from fwca_fdm.sim.jsbsim_backend import FdmBackend
 from fwca_fdm.sim.kinematic import KinematicBackend
+from fwca_fdm.sim.lockstep_fdm import fly_batch as lockstep_batch
 from fwca_fdm.sim.result import RunResult
 from fwca_fdm.sim.timegrid import LOG_RATE_HZ
 
@@ -54,9 +55,9 @@ class Model:
 
 #: every model the harness knows, in report order
 MODEL_TABLE: dict = {m.name: m for m in (
-    Model("kinematic", _kinematic_backend, batch_kinematic.fly_batch, False,
+    Model("kinematic", _kinematic_backend, kinematic_batch, False,
           "the paper's unicycle, eq. (1), integrated exactly"),
-    Model("fdm", FdmBackend, lockstep_fdm.fly_batch, True, "JSBSim 6-DOF under the in-FDM autopilot"),
+    Model("fdm", FdmBackend, lockstep_batch, True, "JSBSim 6-DOF under the in-FDM autopilot"),
 )}
 #: model names, in report order
 MODELS: tuple = tuple(MODEL_TABLE)
