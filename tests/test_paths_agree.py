@@ -159,3 +159,15 @@ def test_a_non_finite_encounter_ends_alike_on_every_kinematic_path():
     dense = run_dense(bad, law, DenseOptions(log_interval_s=None))
     assert (dense.outcome, dense.reason, dense.flown_s) == (ref.outcome[1], ref.reason[1], ref.flown_s[1])
     assert dense.summary()["status"] == Outcome.NON_FINITE.value
+
+
+def test_the_dense_hint_is_given_only_where_the_dense_path_flies():
+    from fwca_fdm.sim.registry import make_backend
+
+    big = parse_scenario(dense_scenario(200, seed=1, duration_s=10.0))
+    with pytest.raises(InputError, match="--dense"):
+        make_backend("kinematic", big, get_law("combined"))
+    for model, law in (("fdm", "combined"), ("kinematic", "mvp")):  # the dense path flies neither
+        with pytest.raises(InputError, match="too much work") as exc:
+            make_backend(model, big, get_law(law))
+        assert "--dense" not in str(exc.value)
