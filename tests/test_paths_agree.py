@@ -133,6 +133,11 @@ def test_work_too_big_for_every_path_is_refused_at_load():
 def test_stored_log_path_kept_when_it_holds_the_run():
     sc = parse_scenario(dense_scenario(50, seed=1, duration_s=5.0))
     assert not use_dense(sc, "kinematic", variant=get_law("combined"))
+    # above 200 UAVs with a broadcast the dense path cannot model, the stored log flies it when it can hold it
+    from fwca_fdm.scenario.schema import CommsConfig
+
+    lossy = replace(parse_scenario(dense_scenario(201, seed=1, duration_s=2.0)), comms=CommsConfig(latency_s=0.2))
+    assert not use_dense(lossy, "kinematic", variant=get_law("combined"))
     # a baseline cannot fly the dense path: a big run with it is refused, naming why
     big = parse_scenario(dense_scenario(200, seed=1, duration_s=10.0))
     with pytest.raises(InputError, match="too much work.*dense path"):
