@@ -85,9 +85,10 @@ def test_non_finite_state_is_a_failed_run():
     ch = KinematicChunk.from_scenarios(to_scenarios(cfg, sample_chunk(cfg, 0).take(3)))
     speed = ch.speed_mps.copy()
     speed[1, 0] = np.nan
-    out = fly_chunk(replace(ch, speed_mps=speed), cfg.params, get_variant("paper"), 20.0, 80.0)
+    paper = get_variant("paper")
+    out = fly_chunk(replace(ch, speed_mps=speed), paper.effective_params(cfg.params), paper, 20.0, 80.0)
     assert out["outcome"][1] is Outcome.NON_FINITE and "non-finite" in out["reason"][1]
-    assert out["flown_s"][1] == pytest.approx(0.1)
+    assert out["flown_s"][1] == 0.0  # as the reference: the period that failed is not flown
     assert out["outcome"][0] is Outcome.OK and out["flown_s"][0] == pytest.approx(20.0)
 
 
@@ -123,8 +124,8 @@ def test_retiring_recovered_encounters_changes_nothing(monkeypatch):
     scs = to_scenarios(cfg, enc)
     scs = [scs[i] for i in np.flatnonzero(np.abs(enc.miss_m[:, 0]) < 60.0)[:12]]
     retired = []
-    real = bk._recovered
-    monkeypatch.setattr(bk, "_recovered", lambda *a, **k: retired.append(int(real(*a, **k).sum())) or real(*a, **k))
+    real = bk.recovered
+    monkeypatch.setattr(bk, "recovered", lambda *a, **k: retired.append(int(real(*a, **k).sum())) or real(*a, **k))
     for vname in ("paper", "combined"):
         v = get_variant(vname)
         _assert_same(run_batch(scs, "kinematic", v), run_batch_reference(scs, "kinematic", v))
@@ -179,10 +180,11 @@ def test_non_finite_state_on_polylines_is_a_failed_run(name):
     ch = KinematicChunk.from_scenarios(scs)
     speed = ch.speed_mps.copy()
     speed[1, 2] = np.nan
-    out = fly_chunk(replace(ch, speed_mps=speed), scs[0].params, law, 40.0, scs[0].guidance.l1_m)
+    out = fly_chunk(replace(ch, speed_mps=speed), law.effective_params(scs[0].params), law, 40.0,
+                    scs[0].guidance.l1_m)
     ref = run_batch_reference([scs[0], scs[2]], "kinematic", law)
     assert out["outcome"][1] is Outcome.NON_FINITE and "non-finite" in out["reason"][1]
-    assert out["flown_s"][1] == pytest.approx(0.1) and out["danger_time_s"][1] == 0.0
+    assert out["flown_s"][1] == 0.0 and out["danger_time_s"][1] == 0.0
     for f in FIELDS:
         np.testing.assert_allclose(out[f][[0, 2]], getattr(ref, f), rtol=0, atol=TOL, err_msg=f)
 

@@ -14,13 +14,12 @@ import numpy as np
 from fwca_fdm.law.interface import Law
 from fwca_fdm.law.params import r_conflict_bound_m
 from fwca_fdm.scenario.schema import Scenario
-from fwca_fdm.sim.agents import AgentNetwork
-from fwca_fdm.sim.comms import Broadcast
 from fwca_fdm.sim.flown import flown_params
-from fwca_fdm.sim.guidance import PathSet, advance_segments, l1_command
-from fwca_fdm.sim.mpc import MpcGuidance
+from fwca_fdm.sim.guidance import PathSet
 from fwca_fdm.sim.outcome import Outcome
+from fwca_fdm.sim.pipeline import period_step
 from fwca_fdm.sim.result import RunResult
+from fwca_fdm.sim.timegrid import LOG_RATE_HZ, TimeGrid
 
 
 @dataclass(frozen=True)
@@ -112,20 +111,21 @@ class Backend(ABC):
         return {}
 
 
-def _non_finite(log: StepLog, omega_cmd_rps: np.ndarray, ids: list) -> str:
-    """Why a step's state or command is not finite (``""`` when all is finite).
+def first_non_finite(channels, ids) -> str:
+    """Why a period's channels are not finite: ``"non-finite <channel> of UAV <id>"``, or ``""``.
 
-    Checked in every model after every step, so a NaN or an overflow ends the
-    run as :attr:`Outcome.NON_FINITE` instead of flowing into the metrics.
+    The one finite-state check of every kinematic and FDM path: a NaN or an overflow ends the
+    run as :attr:`Outcome.NON_FINITE` (the period is not logged) instead of flowing into the
+    metrics.
+
+    Parameters
+    ----------
+    channels : sequence of (str, ndarray of shape (n, ...))
+        In the order they are reported: position, velocity, heading, logged position,
+        commanded heading rate, then backend extras.
+    ids : sequence of str
+        UAV ids (``#i`` past its end).
     """
-    arrays = [log.state.pos_m, log.state.vel_mps, log.state.psi_rad, log.sub_pos_m, omega_cmd_rps,
-              *log.extras.values()]
-    if np.isfinite(np.concatenate([np.ravel(a) for a in arrays]).astype(float)).all():
-        return ""  # the every-step case: one pass; the per-channel search below only names a failure
-    channels = [("position", log.state.pos_m), ("velocity", log.state.vel_mps),
-                ("heading", log.state.psi_rad), ("logged position", np.moveaxis(log.sub_pos_m, 1, 0)),
-                ("commanded heading rate", np.asarray(omega_cmd_rps))]
-    channels += [(k, np.asarray(v)) for k, v in sorted(log.extras.items())]
     for what, arr in channels:
         arr = np.asarray(arr, dtype=float)
         if np.all(np.isfinite(arr)):
@@ -135,6 +135,31 @@ def _non_finite(log: StepLog, omega_cmd_rps: np.ndarray, ids: list) -> str:
         uid = ids[i] if i < len(ids) else f"#{i}"
         return f"non-finite {what} of UAV {uid}"
     return ""
+
+
+def period_channels(pos_m, vel_mps, psi_rad, sub_pos_m, omega_cmd_rps, extras=None) -> list:
+    """The channels :func:`first_non_finite` checks after one period, in its order.
+
+    Parameters
+    ----------
+    pos_m, vel_mps : ndarray, shape (n, 2)
+    psi_rad, omega_cmd_rps : ndarray, shape (n,)
+    sub_pos_m : ndarray, m, shape (n_sub, n, 2)
+    extras : dict of str -> ndarray, shape (n,), or None
+    """
+    channels = [("position", pos_m), ("velocity", vel_mps), ("heading", psi_rad),
+                ("logged position", np.moveaxis(sub_pos_m, 1, 0)), ("commanded heading rate", omega_cmd_rps)]
+    return channels + [(k, v) for k, v in sorted((extras or {}).items())]
+
+
+def _non_finite(log: StepLog, omega_cmd_rps: np.ndarray, ids: list) -> str:
+    """:func:`first_non_finite` of a step's log and command (``""`` when all is finite)."""
+    arrays = [log.state.pos_m, log.state.vel_mps, log.state.psi_rad, log.sub_pos_m, omega_cmd_rps,
+              *log.extras.values()]
+    if np.isfinite(np.concatenate([np.ravel(a) for a in arrays]).astype(float)).all():
+        return ""  # the every-step case: one pass; the per-channel search below only names a failure
+    return first_non_finite(period_channels(log.state.pos_m, log.state.vel_mps, log.state.psi_rad, log.sub_pos_m,
+                                            omega_cmd_rps, log.extras), ids)
 
 
 class Simulator:
@@ -151,25 +176,18 @@ class Simulator:
         separation minimum between control samples is not missed.
     """
 
-    def __init__(self, scenario: Scenario, backend: Backend, variant: Law, *, log_rate_hz: float = 100.0):
+    def __init__(self, scenario: Scenario, backend: Backend, variant: Law, *, log_rate_hz: float = LOG_RATE_HZ):
         self.scenario = scenario
         self.backend = backend
         self.variant = variant
         self.params = flown_params(scenario, variant)
         period = self.params.control_period_s
-        self.n_sub = max(1, int(round(period * log_rate_hz)))
-        self.n_periods = int(round(scenario.duration_s / period))
+        self.grid = TimeGrid.of(scenario.duration_s, period, log_rate_hz)
+        self.n_sub, self.n_periods = self.grid.n_sub, self.grid.n_periods
         self.paths = PathSet.from_lists([u.path_m for u in scenario.uavs])
-        self.comms = Broadcast(scenario.n, scenario.comms, period, np.random.default_rng(scenario.seed))
-        self.law_state = variant.initial_state(scenario.n)
-        self.seg_idx = np.zeros(scenario.n, dtype=int)
-        self.mpc = (MpcGuidance([u.path_m for u in scenario.uavs], scenario.guidance.mpc,
-                                self.params.omega_max_rps, period) if scenario.guidance.kind == "mpc" else None)
-        # UDP: one agent per UAV replaces the broadcast, guidance and law below (sim/agents.py)
-        self.agents = (AgentNetwork(scenario, self.params, variant, self.paths)
-                       if scenario.comms.transport == "udp" else None)
+        # neighbours -> guidance -> law (in process), or one UDP agent per UAV doing all three
+        self.decide = period_step(scenario, self.params, variant, self.paths)
         self._last_cmd = np.zeros(scenario.n)
-        self.solve_times_s: list = []
         self.k = 0
         self.outcome: Outcome | None = None
         self.reason = ""
@@ -179,6 +197,16 @@ class Simulator:
         self._psi = [st.psi_rad[None]]
         self._ctrl: dict = {k: [] for k in ("omega_cmd", "omega_raw", "omega_nominal", "danger", "n_conflicts")}
         self._extras: dict = {k: [v] for k, v in backend.initial_extras().items()}
+
+    @property
+    def solve_times_s(self) -> list:
+        """Per-period guidance solve times (MPC guidance), s; empty otherwise."""
+        return self.decide.solve_times_s if self.decide.solve_times_s is not None else []
+
+    @property
+    def mpc(self):
+        """The in-process MPC guidance (:class:`~fwca_fdm.sim.mpc.MpcGuidance`), or None."""
+        return getattr(getattr(self.decide, "guidance", None), "mpc", None)
 
     @property
     def t_s(self) -> float:
@@ -196,23 +224,7 @@ class Simulator:
         # The law, the path follower and the broadcast act on the navigation
         # estimate; what is logged and judged is the true trajectory.
         st = self.backend.estimated_state()
-        if self.agents is not None:
-            omega_nom, dec = self.agents.step(self.k, self.t_s, st.pos_m, st.vel_mps, st.psi_rad, self._last_cmd)
-            if self.mpc is not None:
-                self.solve_times_s.append(self.agents.solve_s)
-        else:
-            nb_pos, nb_vel, nb_valid = self.comms.exchange(self.t_s, st.pos_m, st.vel_mps)
-            self.seg_idx = advance_segments(st.pos_m, self.seg_idx, self.paths)
-            if self.mpc is None:
-                omega_nom = l1_command(st.pos_m, st.vel_mps, self.seg_idx, self.paths,
-                                       self.scenario.guidance.l1_m, self.params.omega_max_rps)
-            else:
-                omega_nom = self.mpc.command(self.t_s, st.pos_m, st.vel_mps, st.psi_rad, self.seg_idx,
-                                             self._last_cmd)
-                self.solve_times_s.append(self.mpc.last_solve_s.copy())
-            dec = self.variant.decide(st.pos_m, st.vel_mps, st.psi_rad, nb_pos, nb_vel, nb_valid, omega_nom,
-                                      self.law_state, self.params)
-        self.law_state = dec.state
+        omega_nom, dec = self.decide.step(self.k, self.t_s, st.pos_m, st.vel_mps, st.psi_rad, self._last_cmd)
         self._last_cmd = dec.omega_cmd_rps
         log = self.backend.step(dec.omega_cmd_rps, period, self.n_sub)
         failed, reason = self.backend.health()
@@ -222,9 +234,8 @@ class Simulator:
             self.outcome = failed if failed is not None else Outcome.NON_FINITE
             self.reason = reason or bad
             return
-        t0 = self.t_s
+        self._t.extend(self.grid.block_s(self.k))
         self.k += 1
-        self._t.extend(t0 + period * np.arange(1, self.n_sub + 1) / self.n_sub)
         self._pos.append(log.sub_pos_m)
         self._psi.append(log.sub_psi_rad)
         for key, val in (("omega_cmd", dec.omega_cmd_rps), ("omega_raw", dec.omega_raw_rps),
@@ -255,19 +266,7 @@ class Simulator:
 
     def close(self) -> None:
         """End the agents and close their sockets (UDP transport; idempotent)."""
-        if self.agents is not None:
-            self.agents.close()
-
-    def _diagnostics(self) -> dict:
-        out = {}
-        if self.agents is not None:
-            out["comms"] = self.agents.report()
-        if self.mpc is not None:
-            fails = (sum(a.mpc.failures for a in self.agents.agents) if self.agents is not None
-                     else sum(c.failures for c in self.mpc.controllers))
-            out["mpc"] = {"solver": "osqp", "horizon_steps": self.scenario.guidance.mpc.horizon_steps,
-                          "failed_solves": int(fails)}
-        return out
+        self.decide.close()
 
     def result(self) -> RunResult:
         """Result of what has been flown so far."""
@@ -299,6 +298,6 @@ class Simulator:
             failure_reason=self.reason,
             origin_deg=(self.scenario.fdm.origin_lat_deg, self.scenario.fdm.origin_lon_deg),
             judge=self.scenario.judge,
-            diagnostics=self._diagnostics(),
+            diagnostics=self.decide.diagnostics(),
         )
         return res

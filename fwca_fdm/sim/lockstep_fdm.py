@@ -22,18 +22,40 @@ import numpy as np
 
 from fwca_fdm.law.interface import Law as Variant
 from fwca_fdm.scenario.schema import Scenario
-from fwca_fdm.sim.batch import lockstep_compatible
-from fwca_fdm.sim.comms import Broadcast
 from fwca_fdm.sim.flown import flown_params
-from fwca_fdm.sim.guidance import PathSet, advance_segments, l1_command
+from fwca_fdm.sim.guidance import PathSet
 from fwca_fdm.sim.jsbsim_backend import (
     FdmBackend,
+    fdm_failing,
     fdm_health,
     hermite_positions,
     read_states,
 )
 from fwca_fdm.sim.outcome import Outcome
-from fwca_fdm.sim.streaming import PairMinima, PathDeviation, fine_time_s
+from fwca_fdm.sim.pipeline import L1Guidance, PerfectBroadcast, neighbour_source
+from fwca_fdm.sim.result import BatchResult, stack_summaries
+from fwca_fdm.sim.streaming import PairMinima, PathDeviation, best_pair
+from fwca_fdm.sim.timegrid import LOG_RATE_HZ, TimeGrid, fine_time_s
+
+
+def lockstep_compatible(scenarios: Sequence[Scenario], variant: Variant) -> bool:
+    """True when a chunk can fly in lockstep: same UAV count and same law parameters.
+
+    Durations, FDM rates, aircraft and the in-process broadcast model may differ per encounter;
+    MPC guidance, the UDP agents and realism with navigation fly the reference path (the chunk runs
+    L1, in process, on true states).
+    """
+    if not scenarios:
+        return False
+    n = scenarios[0].n
+    params = flown_params(scenarios[0], variant)
+    return all(sc.n == n and sc.in_process_l1
+               and not _navigation_on(sc) and flown_params(sc, variant) == params for sc in scenarios)
+
+
+def _navigation_on(scenario: Scenario) -> bool:
+    """True when the FDM's law input is a navigation estimate (the chunk feeds the law true states)."""
+    return scenario.fdm.realism != "ideal" and "navigation" in scenario.fdm.realism_effects
 
 
 class LockstepFdmChunk:
@@ -55,29 +77,30 @@ class LockstepFdmChunk:
         Scenarios that are not lockstep-compatible.
     """
 
-    def __init__(self, scenarios: Sequence[Scenario], variant: Variant, *, log_rate_hz: float = 100.0):
+    def __init__(self, scenarios: Sequence[Scenario], variant: Variant, *, log_rate_hz: float = LOG_RATE_HZ):
         if not lockstep_compatible(scenarios, variant):
             raise ValueError("lockstep needs scenarios of equal UAV count and law parameters")
         self.scenarios = list(scenarios)
         self.variant = variant
         self.params = p = flown_params(scenarios[0], variant)
         self.E, self.n = E, n = len(scenarios), scenarios[0].n
-        self.period_s = p.control_period_s
-        self.n_sub = max(1, int(round(self.period_s * log_rate_hz)))
-        self.n_periods = np.array([int(round(sc.duration_s / self.period_s)) for sc in scenarios])
+        grids = [TimeGrid.of(sc.duration_s, p.control_period_s, log_rate_hz) for sc in scenarios]
+        self.period_s, self.n_sub = grids[0].period_s, grids[0].n_sub
+        self.n_periods = np.array([g.n_periods for g in grids])
         self.backends = [FdmBackend(sc, p) for sc in scenarios]
         self.aircraft = [ac for b in self.backends for ac in b.aircraft]
         self._stall = np.concatenate([b._stall_deg for b in self.backends])
+        self._alt_ref_m = np.concatenate([b.alt_ref_m for b in self.backends])
+        self._alt_loss_limit_m = np.repeat([b.alt_loss_limit_m for b in self.backends], n)
         # Per aircraft: the backend's references and FDM steps per period.
         self._cmd_args = [(ac, float(b.alt_ref_m[i]), float(b.speed_ref_mps[i]), b.steps_per_period)
                           for b in self.backends for i, ac in enumerate(b.aircraft)]
         self.paths = PathSet.from_lists([u.path_m for sc in scenarios for u in sc.uavs])
-        self.l1_m = np.repeat([sc.guidance.l1_m for sc in scenarios], n)
+        self.guidance = L1Guidance(self.paths, np.repeat([sc.guidance.l1_m for sc in scenarios], n), p.omega_max_rps)
+        # one broadcast call for the chunk when every encounter has the perfect one, else one source each
         self.perfect = all(sc.comms.perfect for sc in scenarios)
-        self.comms = None if self.perfect else [
-            Broadcast(n, sc.comms, self.period_s, np.random.default_rng(sc.seed)) for sc in scenarios]
+        self.comms = PerfectBroadcast() if self.perfect else [neighbour_source(sc, self.period_s) for sc in scenarios]
         self.law_state = variant.initial_state(n, (E,))
-        self.seg_idx = np.zeros(E * n, dtype=int)
         pos, vel, psi, extras = read_states(self.aircraft, self._stall)
         self._pos, self._vel, self._psi, self._extras = pos, vel, psi, extras
         self.k = 0
@@ -107,16 +130,13 @@ class LockstepFdmChunk:
         t_s = self.k * self.period_s
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
             if self.perfect:
-                nb_pos = np.broadcast_to(pos[:, None], (E, n, n, 2))
-                nb_vel = np.broadcast_to(vel[:, None], (E, n, n, 2))
-                nb_valid = np.broadcast_to(~np.eye(n, dtype=bool), (E, n, n))
+                nb_pos, nb_vel, nb_valid = self.comms.exchange(t_s, pos, vel)
             else:
                 got = [c.exchange(t_s, pos[e], vel[e]) if self.active[e] else
                        (np.broadcast_to(pos[e], (n, n, 2)), np.broadcast_to(vel[e], (n, n, 2)),
                         np.zeros((n, n), dtype=bool)) for e, c in enumerate(self.comms)]
                 nb_pos, nb_vel, nb_valid = (np.stack(x) for x in zip(*got))
-            self.seg_idx = advance_segments(self._pos, self.seg_idx, self.paths)
-            omega_nom = l1_command(self._pos, self._vel, self.seg_idx, self.paths, self.l1_m, p.omega_max_rps)
+            omega_nom = self.guidance.command(t_s, self._pos, self._vel, None, None)
             dec = self.variant.decide(pos, vel, psi, nb_pos, nb_vel, nb_valid, omega_nom.reshape(E, n),
                                       self.law_state, p)
         self.law_state = dec.state
@@ -150,24 +170,17 @@ class LockstepFdmChunk:
     def _health(self, act: np.ndarray) -> None:
         n = self.n
         ex = self._extras
-        ok = np.isfinite(self._pos).all(axis=1) & np.isfinite(self._vel).all(axis=1) & np.isfinite(self._psi)
-        for v in ex.values():
-            ok &= np.isfinite(v)
-        ok &= ex["stall_margin_deg"] >= 0.0
-        alt_ref = np.concatenate([bk.alt_ref_m for bk in self.backends])
-        limit = np.repeat([bk.alt_loss_limit_m for bk in self.backends], n)
-        ok &= ~(alt_ref - ex["altitude_m"] > limit)
-        # Exact per-encounter check (the backend's own rules and messages) only where something is off.
-        suspect = act[~ok.reshape(self.E, n)[act].all(axis=1)]
+        # The backend's rules on every aircraft at once; the reason only where one fails.
+        failing = fdm_failing(self._pos, self._vel, self._psi, ex, self._alt_ref_m, self._alt_loss_limit_m)
+        suspect = act[failing.reshape(self.E, n)[act].any(axis=1)]
         for e in suspect:
             sl = slice(e * n, (e + 1) * n)
             bk = self.backends[e]
             failed, reason = fdm_health(self._pos[sl], self._vel[sl], self._psi[sl],
                                         {k: v[sl] for k, v in ex.items()}, bk._stall_deg, bk.alt_ref_m,
                                         bk.alt_loss_limit_m)
-            if failed is not None:
-                self.outcome[e], self.reason[e] = failed, reason
-                self.active[e] = False
+            self.outcome[e], self.reason[e] = failed, reason
+            self.active[e] = False
 
     def run(self, progress=None) -> list:
         """Fly the chunk; return one summary per encounter, in input order.
@@ -192,12 +205,8 @@ class LockstepFdmChunk:
         dev = self.deviation.max_m.reshape(E, n)
         enc = pi_ // n
         for e in range(E):
-            best = (np.inf, np.nan, (-1, -1))
             sel = np.nonzero(enc == e)[0]
-            # Pair order (i, j) and strict '<', as the reference loop (a NaN minimum never wins).
-            for k in sel[np.lexsort((pj[sel], pi_[sel]))]:
-                if dist[k] < best[0]:
-                    best = (float(dist[k]), float(tmin[k]), (int(pi_[k] - e * n), int(pj[k] - e * n)))
+            best = best_pair(pi_[sel] - e * n, pj[sel] - e * n, dist[sel], tmin[sel])
             failed = self.outcome[e].failed
             rows.append({
                 "min_separation_m": best[0], "time_of_min_separation_s": best[1], "min_pair": best[2],
@@ -231,3 +240,18 @@ def run_lockstep_fdm(scenarios: Sequence[Scenario], variant: Variant, *, progres
         return chunk.run(progress)
     finally:
         chunk.close()
+
+
+def fly_batch(scenarios: Sequence[Scenario], law: Variant, reference) -> BatchResult:
+    """The FDM model's batch driver: one lockstep chunk when the scenarios allow it, else the reference.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+    law : Law
+    reference : callable(list of Scenario) -> BatchResult
+        The one-by-one reference for what the chunk cannot fly.
+    """
+    if lockstep_compatible(scenarios, law):
+        return stack_summaries(run_lockstep_fdm(scenarios, law))
+    return reference(list(scenarios))
