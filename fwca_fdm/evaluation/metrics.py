@@ -14,6 +14,8 @@ from fwca_fdm.sim.result import RunResult
 from fwca_fdm.sim.separation import refine_minimum
 
 _SAT_TOL = 1e-9
+#: below this largest track rate a UAV does not turn (1 degree in ~5 h): its turn radius is null
+_NO_TURN_RPS = 1e-6
 
 
 def _r(x, nd: int = 4):
@@ -110,7 +112,8 @@ def compute_metrics(res: RunResult, judge: Judge | None = None) -> dict:
                   if rate.size else np.zeros(0))
         entry = {
             "max_track_rate_rps": _r(vmax, 6),
-            "min_turn_radius_m": _r(float(radius.min()) if radius.size else math.inf, 3),
+            # a track that does not turn has no radius (v / ~0 is noise): null, see docs/metrics.md
+            "min_turn_radius_m": _r(float(radius.min()) if radius.size and vmax >= _NO_TURN_RPS else math.inf, 3),
             "danger_time_s": _r(danger.sum() * period, 3),
             "mode_switches": int(np.count_nonzero(np.diff(np.concatenate([[False], danger]).astype(int)))),
             "saturation_fraction": _r(np.mean(np.abs(res.omega_raw_rps[:, i]) >= p.omega_max_rps * (1 - _SAT_TOL))
