@@ -19,7 +19,7 @@ from fwca_fdm.campaign import report
 from fwca_fdm.campaign.config import CampaignConfig
 from fwca_fdm.campaign.executors import PoolExecutor, make_executor
 from fwca_fdm.campaign.stats import meets_rel_ci, rel_half_widths, summarise
-from fwca_fdm.campaign.store import CampaignStore, atomic_write_json
+from fwca_fdm.campaign.store import CampaignStore, ShardState, atomic_write_json
 from fwca_fdm.campaign.tasks import COLUMNS, plan, timed_task
 from fwca_fdm.errors import InputError
 
@@ -60,10 +60,32 @@ def run_campaign(config: CampaignConfig, out: Path, *, executor=None, until_rel_
                          key="until-rel-ci")
     executor = executor if executor is not None else make_executor()
     store = CampaignStore.open(Path(out), config, force=force)
+    try:
+        return _run(config, store, executor, until_rel_ci, progress, write_report)
+    finally:
+        store.close()
+
+
+def _reusable(config: CampaignConfig, store: CampaignStore, tasks) -> dict:
+    """The records of every good shard; a damaged, foreign or non-file one is set aside, one line each."""
+    results = {}
+    for t in tasks:
+        state, detail, columns = store.check_shard(t)
+        if state is ShardState.GOOD:
+            results[t.index] = columns
+        elif state in (ShardState.DAMAGED, ShardState.FOREIGN, ShardState.NOT_A_FILE):
+            dest = store.set_aside(t)
+            print(f"fwca campaign {config.name}: chunk {t.index}: shard is {state.value} ({detail}); "
+                  f"set aside as {dest.relative_to(store.root)}, flying the chunk again", file=sys.stderr)
+    return results
+
+
+def _run(config, store, executor, until_rel_ci, progress, write_report) -> dict:
+    out = store.root
     tasks = plan(config)
-    done = {t.index for t in tasks if store.is_finished(t)}
+    results = _reusable(config, store, tasks)
+    done = set(results)
     todo = [t for t in tasks if t.index not in done]
-    results: dict = {}
     timing = {"chunks_run": 0, "cpu_s": 0.0, "task_wall_s": 0.0}
     t_start = time.perf_counter()
     bar = tqdm(total=len(tasks), initial=len(done), unit="chunk", desc=f"campaign {config.name}",
@@ -106,7 +128,6 @@ def run_campaign(config: CampaignConfig, out: Path, *, executor=None, until_rel_
     stats = summarise(columns, config.models, config.variants, resamples=config.resamples, seed=config.seed)
     summary = {"campaign": config.name, "encounters": int(sum(t.count for t in used)), "seed": config.seed,
                "complete": bool(met or (until_rel_ci is None)), "results": stats}
-    out = Path(out)
     atomic_write_json(out / "summary.json", summary)
     wall = time.perf_counter() - t_start
     n_runs = sum(t.count for t in tasks if t.index in flown) * len(config.variants) * len(config.models)

@@ -9,11 +9,23 @@
 * ``chunks/chunk-NNNNNN.parquet``: the records of one chunk, written to a
   temporary name and moved into place (``os.replace``) when the chunk is
   finished, so a kill -9 loses at most the chunks in flight. A shard carries
-  its chunk index, encounter count and configuration hash in the Parquet
-  metadata; resume skips the shards that match.
+  its chunk index, encounter count, configuration hash and a SHA-256 of its
+  decoded content (``fwca.content_sha256``) in the Parquet metadata. Resume
+  reads every shard in full and reuses only those that decode and match all
+  four; a shard that is damaged (a page that no longer decodes, a flipped bit
+  that still decodes, no checksum), foreign (another configuration or count)
+  or not a regular file is set aside (moved to ``set_aside/``, never deleted)
+  and its chunk flown again.
+* ``.fwca-campaign.lock``: held (``flock``) by the one process writing DIR, so
+  two campaigns started into one folder at the same moment cannot both run.
+* A DIR whose manifest is gone is adopted with ``--force`` when everything in
+  it is a campaign file and every shard carries this configuration's hash.
 """
 from __future__ import annotations
 
+import enum
+import fcntl
+import hashlib
 import json
 import os
 import re
@@ -27,10 +39,13 @@ from fwca_fdm import __version__
 from fwca_fdm.campaign.config import CampaignConfig
 from fwca_fdm.campaign.tasks import COLUMNS, ChunkTask
 from fwca_fdm.errors import InputError
-from fwca_fdm.output import CAMPAIGN_FORMAT, CAMPAIGN_MANIFEST
+from fwca_fdm.output import CAMPAIGN_FORMAT, CAMPAIGN_MANIFEST, check_output_dir
 
 MANIFEST = CAMPAIGN_MANIFEST
 SHARDS = "chunks"
+#: where damaged, foreign or non-file shards are moved (never deleted)
+SET_ASIDE = "set_aside"
+LOCK = ".fwca-campaign.lock"
 #: the files a campaign writes at the top of DIR (besides the manifest and shards)
 OUTPUTS = ("summary.json", "timings.json", "report.md", "rr.png", "min_separation_cdf.png", "rr_by_angle.png",
            "fdm_vs_kinematic.png")
@@ -39,6 +54,35 @@ _SHARD_RE = re.compile(r"^chunk-\d{6}\.parquet$")
 _TMP_RE = re.compile(r"^\.(chunk-\d{6}\.parquet|[a-z_]+\.(json|md|png))\.tmp-\d+$")
 _LIST_COLUMNS = ("speed_mps", "heading_deg", "miss_m")
 _STRING_COLUMNS = ("model", "variant", "outcome", "reason")
+
+
+class ShardState(enum.Enum):
+    """What resume found at a chunk's shard path."""
+
+    MISSING = "missing"
+    GOOD = "good"
+    DAMAGED = "damaged"
+    FOREIGN = "foreign"
+    #: this campaign's shard of the chunk at a smaller cap: flown again and replaced
+    SHORT = "short"
+    NOT_A_FILE = "not a file"
+
+
+def content_digest(columns: dict) -> str:
+    """SHA-256 of decoded shard columns (names, dtypes, shapes and values, in column order).
+
+    A same-machine integrity check of a file this process family wrote, not a
+    pin across machines.
+    """
+    h = hashlib.sha256()
+    for c in sorted(columns):
+        v = columns[c]
+        h.update(f"{c}|{v.dtype.str}|{v.shape}|".encode())
+        if v.dtype == object:
+            h.update(json.dumps([str(x) for x in v]).encode())
+        else:
+            h.update(np.ascontiguousarray(v).tobytes())
+    return h.hexdigest()
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -117,37 +161,103 @@ class CampaignStore:
         """
         store = cls(root, config)
         root = store.root
-        if root.exists() and not root.is_dir():
-            raise InputError("exists and is not a directory", key="out", file=str(root))
+        # dangling link, a file on the way, a folder that cannot be created or written: exit 2 first
+        check_output_dir(root, "campaign", force=True)
+        store._check(force, clean=False)  # refusals before anything is created
+        try:
+            store.shard_dir.mkdir(parents=True, exist_ok=True)
+            store._lock()
+        except OSError as exc:
+            raise InputError(f"cannot write: {exc.strerror or exc}", key="out", file=str(root)) from None
+        # again under the lock: a campaign started at the same moment may have written the manifest
+        store._check(force, clean=True)
+        atomic_write_json(root / MANIFEST, {"format": _FORMAT, "format_version": 1, "package_version": __version__,
+                                            "config_hash": store.hash, "config": config.resolved()})
+        return store
+
+    def _lock(self) -> None:
+        fd = os.open(self.root / LOCK, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise InputError("another campaign is writing into this folder now; wait for it or use another "
+                             "--out", key="out", file=str(self.root)) from None
+        self._lock_fd = fd
+
+    def close(self) -> None:
+        """Release the folder lock (also released when the process ends)."""
+        fd = getattr(self, "_lock_fd", None)
+        if fd is not None:
+            os.close(fd)
+            self._lock_fd = None
+
+    def __del__(self):
+        self.close()
+
+    def _check(self, force: bool, *, clean: bool) -> None:
+        """Refuse a folder this campaign may not use; with ``clean`` (under the lock) remove what
+        an interrupted run of it left, or with ``force`` a different campaign's results."""
+        root = self.root
         manifest = root / MANIFEST
         ours = False
-        if manifest.is_file():
+        if manifest.is_file() and not manifest.is_symlink():
             try:
                 old = json.loads(manifest.read_text(encoding="utf-8"))
                 ours = isinstance(old, dict) and old.get("format") == _FORMAT
             except (OSError, ValueError):
                 ours = False
         if ours:
-            if old.get("config_hash") != store.hash:
+            if old.get("config_hash") != self.hash:
                 if not force:
                     raise InputError("holds a campaign with a different configuration (hash "
                                      f"{str(old.get('config_hash'))[:12]}); use another --out or --force",
                                      key="out", file=str(root))
-                store._remove_own_files(shards=True)
-            else:
-                store._remove_own_files(shards=False)
-        elif root.exists() and any(root.iterdir()):
+                if clean:
+                    self._remove_own_files(shards=True)
+            elif clean:
+                self._remove_own_files(shards=False)
+        elif root.exists() and any(not self._blank(p) for p in root.iterdir()):
             if not force:
                 raise InputError("is not empty and holds no campaign manifest; use another --out or --force",
                                  key="out", file=str(root))
-            taken = [n for n in (MANIFEST, SHARDS) + OUTPUTS if (root / n).exists()]
+            if self._adoptable():
+                if clean:
+                    self._remove_own_files(shards=False)
+                return
+            taken = [n for n in (MANIFEST, SHARDS) + OUTPUTS
+                     if ((root / n).exists() or (root / n).is_symlink()) and not self._blank(root / n)]
             if taken:
                 raise InputError(f"not a campaign folder and {taken[0]!r} exists there; nothing is overwritten "
                                  "even with --force: use another --out", key="out", file=str(root))
-        store.shard_dir.mkdir(parents=True, exist_ok=True)
-        atomic_write_json(manifest, {"format": _FORMAT, "format_version": 1, "package_version": __version__,
-                                     "config_hash": store.hash, "config": config.resolved()})
-        return store
+
+    def _blank(self, p: Path) -> bool:
+        """The lock, or an empty shard folder: what opening the folder itself creates."""
+        return p.name == LOCK or (p == self.shard_dir and not p.is_symlink() and p.is_dir()
+                                  and not any(p.iterdir()))
+
+    def _adoptable(self) -> bool:
+        """A campaign folder without its manifest: only campaign names, every shard of this configuration."""
+        root, shards = self.root, self.shard_dir
+        if shards.is_symlink() or not shards.is_dir():
+            return False
+        allowed = {SHARDS, SET_ASIDE, LOCK, *OUTPUTS}
+        if any(p.name not in allowed and not _TMP_RE.match(p.name) for p in root.iterdir()):
+            return False
+        found = False
+        for p in shards.iterdir():
+            if _TMP_RE.match(p.name):
+                continue
+            if not _SHARD_RE.match(p.name) or p.is_symlink() or not p.is_file():
+                return False
+            try:
+                md = pq.read_schema(p).metadata or {}
+            except (OSError, pa.ArrowException):
+                continue  # damaged: resume sets it aside
+            if md.get(b"fwca.config_hash") != self.hash.encode():
+                return False
+            found = True
+        return found or not any((root / n).exists() or (root / n).is_symlink() for n in OUTPUTS)
 
     def _remove_own_files(self, *, shards: bool) -> None:
         """Remove temporaries (and with ``shards`` the shards and outputs) of this campaign folder."""
@@ -161,22 +271,67 @@ class CampaignStore:
     def meta(self, task: ChunkTask) -> dict:
         return {"chunk": task.index, "count": task.count, "config_hash": self.hash}
 
-    def is_finished(self, task: ChunkTask) -> bool:
-        """A shard of this chunk with this configuration and encounter count exists."""
+    def check_shard(self, task: ChunkTask) -> tuple:
+        """What the shard of ``task`` is, read in full.
+
+        Returns
+        -------
+        state : ShardState
+        detail : str
+            Why it cannot be used ("" when good or missing).
+        columns : dict or None
+            The decoded records of a good shard.
+        """
         path = self.shard_path(task.index)
-        if not path.is_file():
-            return False
+        if not path.is_symlink() and not path.exists():
+            return ShardState.MISSING, "", None
+        if path.is_symlink() or not path.is_file():
+            return ShardState.NOT_A_FILE, "not a regular file", None
         try:
             md = pq.read_schema(path).metadata or {}
-        except (OSError, pa.ArrowException):
-            return False
+        except (OSError, pa.ArrowException) as exc:
+            return ShardState.DAMAGED, f"footer does not decode ({type(exc).__name__})", None
         want = {f"fwca.{k}".encode(): str(v).encode() for k, v in self.meta(task).items()}
-        return all(md.get(k) == v for k, v in want.items())
+        if md.get(b"fwca.config_hash") != want[b"fwca.config_hash"] or md.get(b"fwca.chunk") != want[b"fwca.chunk"]:
+            return ShardState.FOREIGN, "another configuration or chunk", None
+        if md.get(b"fwca.count") != want[b"fwca.count"]:
+            return ShardState.SHORT, "", None
+        digest = md.get(b"fwca.content_sha256")
+        if digest is None:
+            return ShardState.DAMAGED, "no content checksum", None
+        try:
+            columns = from_table(pq.read_table(path).replace_schema_metadata(None))
+        except (OSError, pa.ArrowException, ValueError) as exc:
+            return ShardState.DAMAGED, f"a page does not decode ({type(exc).__name__})", None
+        if set(columns) != set(COLUMNS) or content_digest(columns) != digest.decode():
+            return ShardState.DAMAGED, "content checksum does not match", None
+        return ShardState.GOOD, "", columns
+
+    def is_finished(self, task: ChunkTask) -> bool:
+        """A good shard of this chunk (see :meth:`check_shard`)."""
+        return self.check_shard(task)[0] is ShardState.GOOD
+
+    def set_aside(self, task: ChunkTask) -> Path:
+        """Move the shard path of ``task`` (file, folder or link) to ``set_aside/``; never deletes."""
+        src = self.shard_path(task.index)
+        folder = self.root / SET_ASIDE
+        try:
+            folder.mkdir(exist_ok=True)
+            dest, k = folder / src.name, 1
+            while dest.exists() or dest.is_symlink():
+                dest, k = folder / f"{src.name}.{k}", k + 1
+            os.rename(src, dest)  # renames a link itself, never what it points to
+        except OSError as exc:
+            raise InputError(f"cannot set aside {src.name}: {exc.strerror or exc}", key="out",
+                             file=str(self.root)) from None
+        return dest
 
     def write_shard(self, task: ChunkTask, columns: dict) -> Path:
         """Write one finished chunk atomically."""
+        table = to_table(columns, {})
+        meta = dict(self.meta(task), content_sha256=content_digest(from_table(table)))
         sink = pa.BufferOutputStream()
-        pq.write_table(to_table(columns, self.meta(task)), sink, compression="zstd")
+        pq.write_table(to_table(columns, meta), sink, compression="zstd")
         path = self.shard_path(task.index)
         atomic_write_bytes(path, sink.getvalue().to_pybytes())
         return path
