@@ -20,9 +20,11 @@ import ctypes
 import multiprocessing
 import os
 import signal
+import socket
 import sys
 import threading
 import time
+import urllib.parse
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
@@ -30,6 +32,8 @@ from fwca_fdm.errors import InputError
 
 #: longest a wait blocks before the parent looks for Ctrl-C again, s
 _POLL_S = 0.25
+#: how long the check before a campaign waits for a scheduler to accept a connection, s
+_REACH_S = 5.0
 _PR_SET_PDEATHSIG = 1
 
 
@@ -100,6 +104,9 @@ class PoolExecutor:
     def __repr__(self) -> str:
         return f"process pool ({self.workers} workers)"
 
+    def preflight(self) -> None:
+        """Nothing to check before the run (a local pool needs nothing outside this process)."""
+
     def run(self, fn: Callable, tasks: Iterable) -> Iterator:
         """Yield ``(task, fn(task))`` as tasks finish (at most 2 x workers in flight)."""
         tasks = list(tasks)
@@ -165,11 +172,22 @@ class DaskExecutor:
             if not k.isdigit() or not 1 <= int(k) <= 256:
                 raise InputError(f"local:K needs K in [1, 256], got {address!r}", key="scheduler")
             self.local = int(k)
-        elif address.startswith("tcp://") and ":" in address[6:]:
+        elif address.startswith("tcp://"):
             self.local = None
+            self.host, self.port = _host_port(address)
         else:
             raise InputError(f"must be tcp://HOST:PORT or local:K, got {address!r}", key="scheduler")
         self.address = address
+
+    def preflight(self) -> None:
+        """Refuse (exit 2) a scheduler that does not accept a connection, before anything is written."""
+        if self.local is not None:
+            return
+        try:
+            socket.create_connection((self.host, self.port), timeout=_REACH_S).close()
+        except OSError as exc:
+            raise InputError(f"cannot reach the scheduler at {self.address}: {exc.strerror or exc}",
+                             key="scheduler") from None
 
     def __repr__(self) -> str:
         return f"dask {self.address}"
@@ -197,6 +215,19 @@ class DaskExecutor:
             client.close()
             if cluster is not None:
                 cluster.close()
+
+
+def _host_port(address: str) -> tuple:
+    """``(host, port)`` of ``tcp://HOST:PORT`` (IPv6 in brackets), or InputError."""
+    bad = f"must be tcp://HOST:PORT with a port in [1, 65535] (IPv6 as [::1]), got {address!r}"
+    try:
+        parts = urllib.parse.urlsplit(address)
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        raise InputError(bad, key="scheduler") from None
+    if not host or port is None or not 1 <= port <= 65535 or parts.path or parts.query or parts.fragment:
+        raise InputError(bad, key="scheduler")
+    return host, port
 
 
 def make_executor(workers: int | None = None, scheduler: str | None = None):

@@ -59,6 +59,7 @@ def run_campaign(config: CampaignConfig, out: Path, *, executor=None, until_rel_
         raise InputError(f"must be in [{REL_CI_RANGE[0]:g}, {REL_CI_RANGE[1]:g}], got {until_rel_ci}",
                          key="until-rel-ci")
     executor = executor if executor is not None else make_executor()
+    executor.preflight()  # an unreachable scheduler is refused before --out is created
     store = CampaignStore.open(Path(out), config, force=force)
     try:
         return _run(config, store, executor, until_rel_ci, progress, write_report)
