@@ -27,11 +27,14 @@ shows it. Files and folders are created with the process umask.
 from __future__ import annotations
 
 import contextlib
+import errno
+import hashlib
 import json
 import os
 import re
 import shutil
 import signal
+import sys
 import tempfile
 import threading
 from collections.abc import Callable, Iterator
@@ -44,6 +47,8 @@ from fwca_fdm.errors import InputError
 MANIFEST = ".fwca-output.json"
 #: prefix of temporary folders (followed by ``<command>-<pid>-``)
 TMP_PREFIX = ".fwca-tmp-"
+#: write errors of the output place itself (a full disk, a quota, a read-only mount, a size limit)
+_FULL = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG}
 _COMMAND_RE = re.compile(r"^[a-z][a-z0-9_]{0,31}$")
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.-]")
 
@@ -75,8 +80,10 @@ def safe_component(name: str, *, max_len: int = 64) -> str:
 # --------------------------------------------------------------------------- manifest
 
 def read_manifest(folder: Path) -> dict | None:
-    """The manifest of ``folder``, or None when there is none or it is unreadable."""
+    """The manifest of ``folder``, or None when there is none, it is unreadable or a link."""
     path = Path(folder) / MANIFEST
+    if path.is_symlink():
+        return None
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, ValueError):
@@ -84,22 +91,63 @@ def read_manifest(folder: Path) -> dict | None:
     if not isinstance(data, dict) or not isinstance(data.get("command"), str) \
             or not isinstance(data.get("files"), list) or not all(isinstance(f, str) for f in data["files"]):
         return None
+    if not isinstance(data.get("sha256", {}), dict):
+        return None
     return data
 
 
-def _write_manifest(folder: Path, command: str, files: list, *, complete: bool) -> None:
-    data = {"command": command, "complete": complete, "files": sorted(files), "fwca_version": __version__}
+def file_sha256(path: Path) -> str:
+    """SHA-256 of a file's bytes (hex)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _write_manifest(folder: Path, command: str, files: list, *, complete: bool, sha256: dict) -> None:
+    data = {"command": command, "complete": complete, "files": sorted(files), "fwca_version": __version__,
+            "sha256": {f: sha256[f] for f in sorted(files) if f in sha256}}
     tmp = folder / f"{MANIFEST}.{os.getpid()}.tmp"
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_NOFOLLOW, 0o666)
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        fh.write(json.dumps(data, indent=2, sort_keys=True) + "\n")
     os.replace(tmp, folder / MANIFEST)
 
 
-def _own_files(folder: Path, command: str) -> set:
+def _own_files(folder: Path, command: str) -> dict:
+    """``{rel: recorded sha256 or None}`` of the files the previous run of ``command`` wrote."""
     m = read_manifest(folder)
     if m is None or m["command"] != command:
-        return set()
+        return {}
     # A manifest entry must stay inside the folder (it is read back from disk).
-    return {f for f in m["files"] if _is_relative_safe(f)}
+    hashes = m.get("sha256", {})
+    out = {}
+    for f in m["files"]:
+        if _is_relative_safe(f):
+            h = hashes.get(f)  # one hash, or the old and the new one of an interrupted move
+            h = (h,) if isinstance(h, str) else tuple(x for x in h if isinstance(x, str)) if isinstance(h, list) else ()
+            out[f] = h or None
+    return out
+
+
+def _through_link(target: Path, rel: str) -> bool:
+    """Does ``target / rel`` pass through (or end in) a symbolic link below ``target``?"""
+    q = target
+    for part in Path(rel).parts:
+        q = q / part
+        if q.is_symlink():
+            return True
+    return False
+
+
+def _still_ours(target: Path, rel: str, recorded: tuple | None) -> bool:
+    """A regular file, reached without a link, with the content fwca recorded (None: an old
+    manifest without hashes, taken as written)."""
+    path = target / rel
+    if _through_link(target, rel) or not path.is_file():
+        return False
+    return recorded is None or file_sha256(path) in recorded
 
 
 def _is_relative_safe(rel: str) -> bool:
@@ -216,13 +264,21 @@ def _probe_create(p: Path, where: str) -> None:
 
 
 def _probe_write(p: Path, command: str, where: str) -> None:
-    """Create and remove a probe file in the existing folder ``p``."""
+    """Create, fill (one block, to disk: a full disk fails here) and remove a probe file in ``p``."""
+    name = None
     try:
         fd, name = tempfile.mkstemp(prefix=f"{TMP_PREFIX}{command}-{os.getpid()}-probe-", dir=p)
-        os.close(fd)
-        os.unlink(name)
+        try:
+            os.write(fd, bytes(4096))
+            os.fsync(fd)
+        finally:
+            os.close(fd)
     except OSError as exc:
         raise InputError(f"folder is not writable: {exc.strerror or exc}", key="out", file=where) from None
+    finally:
+        if name is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(name)
 
 
 def check_output_dir(path, command: str, *, force: bool = False,
@@ -330,7 +386,7 @@ def _walk_files(root: Path) -> list:
     return out
 
 
-def _check_collisions(target: Path, new: list, own: set, force: bool) -> None:
+def _check_collisions(target: Path, new: list, own: dict, force: bool) -> None:
     for rel in new:
         dest = target / rel
         # every parent inside the target must be a folder (or not exist)
@@ -342,28 +398,41 @@ def _check_collisions(target: Path, new: list, own: set, force: bool) -> None:
         if dest.is_symlink() or (dest.exists() and dest.is_dir()):
             raise InputError(f"cannot write {rel}: a folder or link of that name exists (nothing written)",
                              key="out", file=str(target))
-        if dest.exists() and rel not in own and not force:
-            raise InputError(f"{rel} exists and was not written by this command; nothing written "
-                             "(pass --force to replace it)", key="out", file=str(target))
+        if dest.exists() and not force:
+            if rel not in own:
+                raise InputError(f"{rel} exists and was not written by this command; nothing written "
+                                 "(pass --force to replace it)", key="out", file=str(target))
+            if not _still_ours(target, rel, own[rel]):
+                raise InputError(f"{rel} was changed since fwca wrote it; nothing written "
+                                 "(move it away or pass --force to replace it)", key="out", file=str(target))
 
 
 def _commit(tmp: Path, target: Path, command: str, force: bool) -> list:
     new = _walk_files(tmp)
     own = _own_files(target, command)
     _check_collisions(target, new, own, force)
+    hashes = {rel: file_sha256(tmp / rel) for rel in new}
     # Mark the folder incomplete first: a kill -9 in the middle leaves a manifest
     # that still names every file that may be ours, and says it is incomplete.
-    _write_manifest(target, command, sorted(own | set(new)), complete=False)
+    moving = {rel: sorted(set(own.get(rel) or ()) | ({hashes[rel]} if rel in hashes else set()))
+              for rel in set(own) | set(new)}
+    _write_manifest(target, command, sorted(set(own) | set(new)), complete=False,
+                    sha256={rel: h[0] if len(h) == 1 else h for rel, h in moving.items() if h})
     for rel in new:
         dest = target / rel
         dest.parent.mkdir(parents=True, exist_ok=True)
         os.replace(tmp / rel, dest)
-    for rel in sorted(own - set(new)):
+    for rel in sorted(set(own) - set(new)):
         stale = target / rel
-        if stale.is_file() and not stale.is_symlink():
-            stale.unlink()
-            _prune_empty(stale.parent, target)
-    _write_manifest(target, command, new, complete=True)
+        if not (stale.exists() or stale.is_symlink()):
+            continue
+        if not _still_ours(target, rel, own[rel]):
+            why = "reached through a link" if _through_link(target, rel) else "changed since fwca wrote it"
+            print(f"fwca: kept {target / rel}: {why} (no longer fwca's)", file=sys.stderr)
+            continue
+        stale.unlink()
+        _prune_empty(stale.parent, target)
+    _write_manifest(target, command, new, complete=True, sha256=hashes)
     return new
 
 
@@ -422,12 +491,15 @@ def output_transaction(path, command: str, *, force: bool = False,
         yield tmp
         with _signals_deferred():
             _commit(tmp, target, command, force)
-    except BaseException:
+    except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         for d in created:  # innermost first: only folders this call made, only if empty
             try:
                 d.rmdir()
             except OSError:
                 break
+        if isinstance(exc, OSError) and exc.errno in _FULL:
+            raise InputError(f"cannot write the output: {exc.strerror or exc} (nothing written)", key="out",
+                             file=str(target)) from None
         raise
     shutil.rmtree(tmp, ignore_errors=True)

@@ -5,6 +5,7 @@ folder created before a refusal).
 """
 import contextlib
 import io
+import json
 import os
 import signal
 import subprocess
@@ -108,3 +109,117 @@ def test_ctrl_c_while_the_command_line_loads_prints_one_line(delay_s, tmp_path):
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     if p.returncode != 0:  # (a run that finished first is fine too)
         assert p.returncode == 130 and err.strip().splitlines() == ["fwca: interrupted"], (p.returncode, err)
+
+
+# --------------------------------------------------------------------------- output contract: links, changed files
+
+GOOD = '''name = "good"
+duration_s = 5.0
+[[uav]]
+id = "A"
+position_m = [0.0, 0.0]
+heading_deg = 0.0
+path_m = [[0.0, 0.0], [1000.0, 0.0]]
+[[uav]]
+id = "B"
+position_m = [300.0, 0.0]
+heading_deg = 180.0
+path_m = [[300.0, 0.0], [-1000.0, 0.0]]
+'''
+
+
+@pytest.fixture
+def good(tmp_path):
+    f = tmp_path / "good.toml"
+    f.write_text(GOOD)
+    return f
+
+
+def _report(out, scenario, *extra):
+    return cli("report", "--scenarios", scenario, "--models", "kinematic", "--variants", "paper", "--claims", "off",
+               "--jobs", "1", "--out", out, *extra)
+
+
+def test_report_clean_up_never_follows_a_link_to_the_users_folder(tmp_path):
+    out = tmp_path / "R"
+    assert _report(out, "head_on")[0] == 0
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    for name in ("report.md", "metrics.json"):
+        (mine / name).write_text(f"the user's {name}")
+    import shutil
+
+    shutil.rmtree(out / "head_on")
+    (out / "head_on").symlink_to(mine)
+    rc, _, err = _report(out, "crossing_90")  # head_on's files are stale now
+    assert rc == 0, err
+    assert sorted(p.name for p in mine.iterdir()) == ["metrics.json", "report.md"]
+    assert (mine / "report.md").read_text() == "the user's report.md"
+    assert "kept" in err and "link" in err
+    assert (out / "crossing_90" / "report.md").is_file()
+
+
+def test_a_file_the_user_rewrote_in_fwcas_output_is_kept_and_the_run_says_so(good, tmp_path):
+    out = tmp_path / "o"
+    assert cli("run", good, "--out", out, "--acmi")[0] == 0
+    (out / "replay.acmi").write_text("my edited replay")
+    rc, _, err = cli("run", good, "--out", out)  # writes no replay.acmi
+    assert rc == 0
+    assert (out / "replay.acmi").read_text() == "my edited replay"
+    assert [ln for ln in err.splitlines() if "kept" in ln] == [f"fwca: kept {out / 'replay.acmi'}: changed since "
+                                                                "fwca wrote it (no longer fwca's)"]
+    assert "replay.acmi" not in json.loads((out / ".fwca-output.json").read_text())["files"]
+    # an unchanged stale file of ours is still removed
+    assert cli("run", good, "--out", out, "--format", "npz")[0] == 0
+    assert not (out / "trajectory.csv").exists()
+
+
+def test_a_rewritten_file_the_new_output_would_replace_is_refused_unless_forced(good, tmp_path):
+    out = tmp_path / "o"
+    assert cli("run", good, "--out", out)[0] == 0
+    (out / "metrics.json").write_text("my notes")
+    rc, _, err = cli("run", good, "--out", out)
+    one_line_error(rc, err, "metrics.json", "changed since fwca wrote it")
+    assert (out / "metrics.json").read_text() == "my notes"
+    assert cli("run", good, "--out", out, "--force")[0] == 0
+    assert (out / "metrics.json").read_text() != "my notes"
+
+
+def test_manifest_records_a_hash_of_every_file(good, tmp_path):
+    import hashlib
+
+    out = tmp_path / "o"
+    assert cli("run", good, "--out", out)[0] == 0
+    m = json.loads((out / ".fwca-output.json").read_text())
+    assert sorted(m["sha256"]) == m["files"]
+    for rel, h in m["sha256"].items():
+        assert hashlib.sha256((out / rel).read_bytes()).hexdigest() == h
+
+
+def test_a_full_disk_is_one_line_exit_2_before_any_work(good, tmp_path, monkeypatch):
+    import errno
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    out = tmp_path / "o"
+    out.mkdir()
+    monkeypatch.setattr(os, "fsync", full)
+    monkeypatch.setattr("fwca_fdm.sim.run_scenario", lambda *a, **k: pytest.fail("work started"))
+    rc, _, err = cli("run", good, "--out", out)
+    one_line_error(rc, err, ": out: ", "No space left")
+    assert list(out.iterdir()) == []
+
+
+def test_a_full_disk_while_writing_is_one_line_exit_2_and_leaves_nothing(tmp_path):
+    import errno
+
+    from fwca_fdm.errors import InputError
+    from fwca_fdm.output import output_transaction
+
+    out = tmp_path / "o"
+    with pytest.raises(InputError, match="No space left"):
+        with output_transaction(out, "run") as tmp:
+            (tmp / "a.csv").write_text("x")
+            raise OSError(errno.ENOSPC, "No space left on device")
+    assert not out.exists()
