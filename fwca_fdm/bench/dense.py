@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -18,6 +19,8 @@ import time
 import types
 
 import numpy as np
+
+from fwca_fdm.procs import die_with_parent
 
 
 def _rss_peak_mb() -> float:
@@ -144,8 +147,11 @@ def bluesky_compare(n: int, seed: int, impl: str = "python", repeats: int = 3) -
 def in_subprocess(*args, timeout_s: float = 600.0) -> dict:
     """Run ``python -m fwca_fdm.bench.dense ARGS`` and return its JSON (or an error record)."""
     cmd = [sys.executable, "-m", "fwca_fdm.bench.dense", *map(str, args)]
+    parent = os.getpid()
     try:
-        out = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s)
+        # a kill -9 of `fwca bench` takes the child with it (PR_SET_PDEATHSIG, kept across exec)
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s,
+                             preexec_fn=lambda: die_with_parent(parent))
     except subprocess.TimeoutExpired:
         return {"error": f"timed out after {timeout_s:g} s", "args": list(map(str, args))}
     lines = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]

@@ -31,8 +31,10 @@ PARTS: tuple = ("fdm", "kinematic", "dense", "bluesky")
 DENSE_SIZES: tuple = (100, 1000, 5000)
 #: Largest N for BlueSky's O(N^2) Python detector by default (5,000 takes ~5 GB and tens of seconds).
 BLUESKY_PYTHON_MAX_N = 1000
-#: Bounds on the benchmark's own arguments.
-MAX_ROUNDS = 50
+#: Bounds on the benchmark's own arguments (docs/scenarios.md, "Command bounds", is checked against them).
+ROUNDS = (1, 50)
+STEPS = (1_000, 10_000_000)
+CHUNK_ENCOUNTERS = (1, 1000)
 MAX_DENSE_N = 20_000
 
 
@@ -216,6 +218,12 @@ def bluesky_part(sizes, *, seed: int, python_max_n: int, progress=None) -> dict:
                     "fwca: k-d tree pairs within R_d + Theorem 1. Agreement on pairs within R_d."}
 
 
+def check_rounds(rounds: int) -> None:
+    """Refuse a ``--rounds`` outside :data:`ROUNDS` (the suite's and ``--mpc``'s)."""
+    if not ROUNDS[0] <= rounds <= ROUNDS[1]:
+        raise InputError(f"must be in [{ROUNDS[0]}, {ROUNDS[1]}], got {rounds}", key="rounds")
+
+
 def run_suite(parts=PARTS, *, aircraft: str = "fwca_uav", rounds: int = 3, n_steps: int = 60_000,
               scenario: str = "paper_three_uav", chunk_encounters: int = 40, dense_sizes=DENSE_SIZES,
               dense_duration_s: float = 60.0, seed: int = 0, bluesky_python_max_n: int = BLUESKY_PYTHON_MAX_N,
@@ -231,12 +239,12 @@ def run_suite(parts=PARTS, *, aircraft: str = "fwca_uav", rounds: int = 3, n_ste
     for p in parts:
         if p not in PARTS:
             raise InputError(f"unknown part {p!r} (known: {', '.join(PARTS)})", key="parts")
-    if not 1 <= rounds <= MAX_ROUNDS:
-        raise InputError(f"must be in [1, {MAX_ROUNDS}], got {rounds}", key="rounds")
-    if not 1_000 <= n_steps <= 10_000_000:
-        raise InputError(f"must be in [1000, 10000000], got {n_steps}", key="steps")
-    if not 1 <= chunk_encounters <= 1000:
-        raise InputError(f"must be in [1, 1000], got {chunk_encounters}", key="chunk_encounters")
+    check_rounds(rounds)
+    if not STEPS[0] <= n_steps <= STEPS[1]:
+        raise InputError(f"must be in [{STEPS[0]}, {STEPS[1]}], got {n_steps}", key="steps")
+    if not CHUNK_ENCOUNTERS[0] <= chunk_encounters <= CHUNK_ENCOUNTERS[1]:
+        raise InputError(f"must be in [{CHUNK_ENCOUNTERS[0]}, {CHUNK_ENCOUNTERS[1]}], got {chunk_encounters}",
+                         key="chunk_encounters")
     for n in dense_sizes:
         if not 2 <= n <= MAX_DENSE_N:
             raise InputError(f"dense sizes must be in [2, {MAX_DENSE_N}], got {n}", key="dense_sizes")
@@ -246,6 +254,13 @@ def run_suite(parts=PARTS, *, aircraft: str = "fwca_uav", rounds: int = 3, n_ste
         raise InputError(f"must be in [1, {MAX_DENSE_N}], got {bluesky_python_max_n}", key="bluesky_python_max_n")
     if not 1.0 <= dense_duration_s <= 600.0:
         raise InputError(f"must be in [1, 600] s, got {dense_duration_s}", key="dense_duration_s")
+    if "fdm" in parts:
+        from fwca_fdm.jsbsim.aircraft import AircraftError, load_aircraft_config
+
+        try:
+            load_aircraft_config(aircraft)
+        except AircraftError as exc:
+            raise InputError(str(exc), key="aircraft") from None
     out: dict = {"parts": list(parts)}
     t0 = time.perf_counter()
     if "fdm" in parts:

@@ -11,7 +11,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,6 +19,7 @@ from fwca_fdm.errors import InputError
 from fwca_fdm.law.params import LawParams
 from fwca_fdm.law.registry import LAWS
 from fwca_fdm.resources import campaigns_dir
+from fwca_fdm.scenario import tomlread
 from fwca_fdm.scenario.judge import Judge
 from fwca_fdm.scenario.schema import (
     CommsConfig,
@@ -347,9 +347,7 @@ def load_campaign_data(spec: str | Path) -> tuple:
     """Read a campaign file: ``(data, path)``, raising a one-line :class:`InputError`."""
     path = resolve_campaign_path(spec)
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8")), path
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"malformed TOML: {exc}", file=str(spec)) from None
+        return tomlread.loads(path.read_text(encoding="utf-8"), str(spec)), path
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read: {exc}", file=str(spec)) from None
 

@@ -16,7 +16,7 @@ a task's output is a pure function of the task.
 from __future__ import annotations
 
 import contextlib
-import ctypes
+import logging
 import multiprocessing
 import os
 import signal
@@ -29,12 +29,12 @@ from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 from fwca_fdm.errors import InputError
+from fwca_fdm.procs import die_with_parent
 
 #: longest a wait blocks before the parent looks for Ctrl-C again, s
 _POLL_S = 0.25
 #: how long the check before a campaign waits for a scheduler to accept a connection, s
 _REACH_S = 5.0
-_PR_SET_PDEATHSIG = 1
 
 
 def worker_init(parent_pid: int) -> None:
@@ -46,13 +46,7 @@ def worker_init(parent_pid: int) -> None:
     process group and the parent terminates the workers itself.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if sys.platform.startswith("linux"):
-        try:
-            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-        except (OSError, AttributeError):  # pragma: no cover - libc without prctl
-            pass
-    if os.getppid() != parent_pid:  # parent died before prctl took effect
-        os._exit(1)
+    die_with_parent(parent_pid)
 
     def watch():
         while True:
@@ -198,23 +192,49 @@ class DaskExecutor:
 
         cluster = None
         if self.local is not None:
-            cluster = LocalCluster(n_workers=self.local, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+            # Its scheduler, nannies and workers start with Ctrl-C ignored (as the pool's workers):
+            # the parent stops them, and their logs below ERROR stay out of the user's terminal.
+            with _sigint_ignored():
+                cluster = LocalCluster(n_workers=self.local, threads_per_worker=1, processes=True,
+                                       dashboard_address=None, silence_logs=logging.ERROR)
             client = Client(cluster)
         else:
             try:
                 client = Client(self.address, timeout=10)
             except OSError as exc:
                 raise InputError(f"cannot reach the scheduler: {exc}", key="scheduler") from None
+        clean = False
         try:
             tasks = list(tasks)
             futures = {client.submit(fn, t, pure=False): t for t in tasks}
             for fut in as_completed(list(futures)):
                 yield futures[fut], fut.result()
+            clean = True
         finally:
+            if not clean:  # Ctrl-C or an error: what the shut-down logs of cancelled tasks is no news
+                _quiet_distributed()
             client.close()
             if cluster is not None:
-                cluster.close()
+                _close_local(cluster, clean)
+
+
+def _quiet_distributed() -> None:
+    """Raise the ``distributed`` loggers of this process to CRITICAL (for the rest of a stopped run)."""
+    for name in ("distributed", "distributed.worker", "distributed.nanny", "distributed.scheduler",
+                 "distributed.client", "distributed.core", "distributed.worker.state_machine"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
+def _close_local(cluster, clean: bool) -> None:
+    """Close a LocalCluster; after a stop, kill its worker processes rather than wait for their tasks."""
+    if not clean:
+        for nanny in list(getattr(cluster, "workers", {}).values()):
+            pid = getattr(nanny, "pid", None)  # the worker process of an in-process Nanny
+            if pid:
+                with contextlib.suppress(OSError):
+                    os.kill(pid, signal.SIGKILL)
+    with contextlib.suppress(Exception):
+        cluster.close(timeout=2 if not clean else None)
 
 
 def _host_port(address: str) -> tuple:

@@ -10,6 +10,7 @@ from pathlib import Path
 from fwca_fdm.cli import campaign, reports, sensitivity
 from fwca_fdm.cli.reports import FORCE_HELP
 from fwca_fdm.errors import InputError
+from fwca_fdm.scenario.bounds import MAX_DURATION_S
 from fwca_fdm.sim.result import dumps_strict
 
 
@@ -38,6 +39,15 @@ def _float_in(value: float, lo: float, hi: float, key: str) -> float:
     return value
 
 
+#: longest dense-path trajectory log interval (--log-interval-s), s: the longest scenario
+MAX_LOG_INTERVAL_S = MAX_DURATION_S
+
+
+def _or(value, default):
+    """An option's value, or its default when it was not given (options that conflict need None)."""
+    return default if value is None else value
+
+
 def cmd_run(args) -> int:
     from fwca_fdm.evaluation.runner import run_and_measure, summary_lines, write_run
     from fwca_fdm.law.registry import get_law
@@ -52,6 +62,9 @@ def cmd_run(args) -> int:
     variant = get_law(args.variant)
     if args.model not in ("kinematic", "fdm"):  # argparse choices; kept for callers of cmd_run
         raise InputError(f"unknown model {args.model!r}", key="model")
+    if not (args.log_interval_s < 0 or 0.0 <= args.log_interval_s <= MAX_LOG_INTERVAL_S):  # also NaN
+        raise InputError(f"must be -1 (off), 0 (every sample) or at most {MAX_LOG_INTERVAL_S:g} s, got "
+                         f"{args.log_interval_s}", key="log-interval-s")
     out = Path(args.out) if args.out else Path("out") / safe_component(
         f"{scenario.name}_{args.model}_{variant.name}", max_len=128)
     check_output_dir(out, "run", force=args.force)
@@ -61,6 +74,10 @@ def cmd_run(args) -> int:
     from fwca_fdm.sim.dense import DenseOptions, run_dense, use_dense
 
     if use_dense(scenario, args.model, args.dense):
+        for flag, given in (("acmi", args.acmi), ("format", args.format is not None)):
+            if given:
+                raise InputError("the dense path writes summary.json, pairs.csv and trajectory.npz only; drop "
+                                 f"--{flag} or pass --no-dense", key=flag)
         log = None if args.log_interval_s is not None and args.log_interval_s < 0 else args.log_interval_s
         try:
             options = DenseOptions(log_interval_s=log)
@@ -84,7 +101,7 @@ def cmd_run(args) -> int:
                                           progress=lambda k, n: bar.update(1))
     finally:
         bar.close()
-    write_run(result, metrics, out, fmt=args.format, acmi=args.acmi, force=args.force)
+    write_run(result, metrics, out, fmt=args.format or "csv", acmi=args.acmi, force=args.force)
     if args.json:
         print(dumps_strict(metrics))
     else:
@@ -114,11 +131,20 @@ def cmd_generate(args) -> int:
     if args.dense is not None:
         from fwca_fdm.scenario.dense import write_dense
 
-        print(write_dense(Path(args.out), args.dense, seed=args.seed, density_per_km2=args.density_per_km2,
-                          duration_s=args.duration_s, force=args.force))
+        for flag in ("count", "n_uav", "radius_m", "spread_m"):
+            if getattr(args, flag) is not None:
+                raise InputError(f"--{flag.replace('_', '-')} is an option of the encounter set, not of "
+                                 "--dense (one scenario; its size is N)", key=flag.replace("_", "-"))
+
+        print(write_dense(Path(args.out), args.dense, seed=args.seed, density_per_km2=_or(args.density_per_km2, 16.0),
+                          duration_s=_or(args.duration_s, 60.0), force=args.force))
         return 0
-    paths = write_encounters(Path(args.out), count=args.count, n_uav=args.n_uav, seed=args.seed,
-                             radius_m=args.radius_m, spread_m=args.spread_m, force=args.force)
+    for flag in ("density_per_km2", "duration_s"):
+        if getattr(args, flag) is not None:
+            raise InputError(f"--{flag.replace('_', '-')} needs --dense", key=flag.replace("_", "-"))
+    paths = write_encounters(Path(args.out), count=_or(args.count, 10), n_uav=_or(args.n_uav, 2), seed=args.seed,
+                             radius_m=_or(args.radius_m, 500.0), spread_m=_or(args.spread_m, 40.0),
+                             force=args.force)
     for p in paths:
         print(p)
     return 0
@@ -151,6 +177,9 @@ def _csv(text: str, conv, key: str) -> tuple:
 
 
 def cmd_bench(args) -> int:
+    from fwca_fdm.bench.suite import check_rounds
+
+    check_rounds(args.rounds)
     if args.mpc:
         from fwca_fdm.report.agents import mpc_solve_times
 
@@ -228,11 +257,6 @@ def _bench_lines(res: dict) -> list:
     return lines
 
 
-#: argument bounds of ``fwca bench`` (docs/scenarios.md, "Command bounds")
-MAX_BENCH_ROUNDS = 100
-MAX_BENCH_STEPS = 10_000_000
-
-
 def _add_parsers(sub) -> None:
     from fwca_fdm.law.registry import LAWS
 
@@ -241,7 +265,7 @@ def _add_parsers(sub) -> None:
     p.add_argument("--model", choices=["kinematic", "fdm"], default="kinematic")
     p.add_argument("--variant", default="paper", help=f"variant or baseline, one of: {', '.join(LAWS)}")
     p.add_argument("--out", help="output folder (default out/<scenario>_<model>_<variant>)")
-    p.add_argument("--format", choices=["csv", "npz"], default="csv", help="time-series format")
+    p.add_argument("--format", choices=["csv", "npz"], help="time-series format (default csv)")
     p.add_argument("--json", action="store_true", help="print exactly one JSON object")
     p.add_argument("--acmi", action="store_true",
                    help="also write replay.acmi (Tacview ACMI 2.2) into the output folder")
@@ -256,7 +280,8 @@ def _add_parsers(sub) -> None:
                             "200 UAVs)")
     dense.add_argument("--no-dense", dest="dense", action="store_false", help="never take the dense path")
     p.add_argument("--log-interval-s", type=float, default=1.0,
-                   help="dense path: trajectory log interval, s (0 = every 10 ms sample, -1 = off)")
+                   help=f"dense path: trajectory log interval, s (0 = every 10 ms sample, -1 = off, at most "
+                        f"{MAX_LOG_INTERVAL_S:g})")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.set_defaults(func=cmd_run)
 
@@ -265,16 +290,16 @@ def _add_parsers(sub) -> None:
 
     p = sub.add_parser("generate", help="write seeded random encounter scenarios")
     p.add_argument("--out", required=True, help="folder for the TOML files")
-    p.add_argument("--count", type=int, default=10, help="number of scenarios (1..10000)")
-    p.add_argument("--n-uav", type=int, default=2, help="UAVs per scenario (2..50)")
+    p.add_argument("--count", type=int, help="number of scenarios (1..10000, default 10)")
+    p.add_argument("--n-uav", type=int, help="UAVs per scenario (2..50, default 2)")
     p.add_argument("--seed", type=int, default=0, help="random seed (0..1000000)")
-    p.add_argument("--radius-m", type=float, default=500.0, help="start distance from the centre, m (100..50000)")
-    p.add_argument("--spread-m", type=float, default=40.0, help="aim-point spread, m (0..radius)")
+    p.add_argument("--radius-m", type=float, help="start distance from the centre, m (100..50000, default 500)")
+    p.add_argument("--spread-m", type=float, help="aim-point spread, m (0..radius, default 40)")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.add_argument("--dense", type=int, metavar="N",
                    help="write one dense-airspace scenario of N UAVs instead (uniform density, random headings)")
-    p.add_argument("--density-per-km2", type=float, default=16.0, help="--dense: UAVs per km^2")
-    p.add_argument("--duration-s", type=float, default=60.0, help="--dense: duration, s")
+    p.add_argument("--density-per-km2", type=float, help="--dense: UAVs per km^2 (default 16)")
+    p.add_argument("--duration-s", type=float, help="--dense: duration, s (default 60)")
     p.set_defaults(func=cmd_generate)
 
     p = sub.add_parser("autopilot", help="design check of the FDM autopilot -> reports/autopilot")

@@ -7,6 +7,11 @@ from fwca_fdm.errors import InputError
 
 #: largest --jobs
 MAX_JOBS = 64
+#: names at the top of a report folder besides the scenario folders: its own files, the autopilot
+#: report and the other commands' outputs it links (a scenario folder must not take one;
+#: tests/test_faults.py checks this list against a report)
+REPORT_TOP_NAMES = ("index.md", "summary.json", "claims_separation_vs_angle.png", "baselines_comparison.png",
+                    "autopilot", "sweep", "campaigns", "campaign_runs", "sensitivity", "agents")
 FORCE_HELP = ("write into a non-empty folder that is not this command's output; files of the same names "
               "are replaced, no other file is ever deleted")
 
@@ -33,6 +38,7 @@ def cmd_compare(args) -> int:
 
 def cmd_report(args) -> int:
     from fwca_fdm.law.registry import LAWS
+    from fwca_fdm.output import safe_component
     from fwca_fdm.report.build import build_report, resolve_models, resolve_variants
     from fwca_fdm.scenario.schema import bundled_scenarios, load_scenario
 
@@ -46,6 +52,9 @@ def cmd_report(args) -> int:
                                  "names must be unique in a report", key="name", file=sc.source)
             continue
         seen[sc.name] = sc.source
+        if safe_component(sc.name).lower() in REPORT_TOP_NAMES:
+            raise InputError(f"scenario name {sc.name!r} is taken by the report's own {sc.name!r}; rename the "
+                             "scenario", key="name", file=sc.source)
         scenarios.append(sc)
     variants = resolve_variants(args.variants, tuple(LAWS))
     models = resolve_models(args.models)

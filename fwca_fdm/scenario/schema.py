@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 import os
 import stat
-import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -22,6 +21,7 @@ from fwca_fdm.jsbsim.realism import REALISM_EFFECTS, REALISM_LEVELS
 from fwca_fdm.law.params import LawParams
 from fwca_fdm.resources import scenarios_dir
 from fwca_fdm.scenario import bounds as B
+from fwca_fdm.scenario import tomlread
 from fwca_fdm.scenario.judge import MAX_JUDGE_RADIUS_M, Judge
 
 _TOP_KEYS = {"name", "description", "duration_s", "seed", "params", "guidance", "comms", "fdm",
@@ -639,6 +639,11 @@ def parse_scenario(data: dict, *, name: str = "scenario", source: str = "", dens
         raise InputError(f"must be at least one control period (params.control_period_s = "
                          f"{params.control_period_s:g} s), got {duration:g} s", key="duration_s")
     fdm = _fdm(_table(data.get("fdm", {}), "fdm"))
+    # checked here for every model (docs/scenarios.md), not only when the FDM flies
+    steps = params.control_period_s * fdm.rate_hz
+    if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
+        raise InputError(f"{fdm.rate_hz:g} Hz is not a whole multiple of the control rate "
+                         f"1/{params.control_period_s:g} s", key="fdm.rate_hz")
     stored = len(uavs) <= B.DENSE_AUTO_N if dense is None else not dense
     B.check_work(duration_s=duration, control_period_s=params.control_period_s, n_uav=len(uavs),
                  fdm_rate_hz=fdm.rate_hz, stored_log=stored, fdm=stored)
@@ -697,9 +702,7 @@ def load_scenario(spec: str | Path, *, dense: bool | None = None) -> Scenario:
     """
     path = resolve_scenario_path(spec)
     try:
-        data = tomllib.loads(_read_small_regular_file(path, str(spec)))
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"malformed TOML: {exc}", file=str(spec)) from None
+        data = tomlread.loads(_read_small_regular_file(path, str(spec)), str(spec))
     except UnicodeDecodeError as exc:
         raise InputError(f"not UTF-8 text: {exc}", file=str(spec)) from None
     except OSError as exc:
