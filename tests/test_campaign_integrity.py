@@ -162,3 +162,24 @@ def test_kill_9_and_a_damaged_shard_then_resume_equals_uninterrupted(tmp_path):
     run_campaign(load_campaign(f), ref, executor=PoolExecutor(2), progress=False)
     assert shard_bytes(ref) == shard_bytes(out)
     assert (ref / "summary.json").read_bytes() == (out / "summary.json").read_bytes()
+
+
+def test_two_campaigns_started_at_once_into_one_empty_folder_never_both_run(tmp_path):
+    import shutil
+
+    out = tmp_path / "o"
+    files = []
+    for seed in (1, 2):  # two configurations
+        (tmp_path / str(seed)).mkdir()
+        files.append(_campaign_file(tmp_path / str(seed), encounters=40, chunk=10, variants=["combined"],
+                                    models=["kinematic"], seed=seed))
+    for _ in range(2):
+        procs = [_cli(str(f), "--out", str(out), "--workers", "1") for f in files]
+        rcs = [p.wait(timeout=120) for p in procs]
+        errs = [p.stderr.read().decode() for p in procs]
+        assert sorted(rcs) == [0, 2], (rcs, errs)
+        loser = errs[rcs.index(2)]
+        assert "another campaign is writing" in loser or "different configuration" in loser, loser
+        hashes = {pq.read_schema(p).metadata[b"fwca.config_hash"] for p in (out / "chunks").glob("chunk-*.parquet")}
+        assert len(hashes) == 1
+        shutil.rmtree(out)

@@ -3,7 +3,8 @@
 Each case starts from a valid two-UAV scenario and applies one to three
 mutations: a leaf replaced by a value of another type or magnitude (TOML
 ``inf``/``nan`` included), a key deleted, an unknown key added, a name or id
-replaced by arbitrary text. The duration is capped at 3 s so a case is fast
+replaced by arbitrary text, a value nested (arrays or inline tables) a few to
+thousands of levels deep. The duration is capped at 3 s so a case is fast
 (about 50 ms); the work bound itself is tested in ``test_reliability.py``.
 Half the cases print the human summary instead of ``--json``. Derandomized
 (fixed examples) so CI is reproducible.
@@ -61,6 +62,18 @@ def _leaves(node, prefix=()):
 PATHS = [p for p, _ in _leaves(BASE)]
 DELETE = object()
 
+
+class Deep:
+    """A value nested ``depth`` levels deep, written as TOML text (building it would recurse)."""
+
+    def __init__(self, depth: int, bracket: str):
+        self.depth, self.bracket = depth, bracket
+
+    def toml(self) -> str:
+        if self.bracket == "[":
+            return "[" * self.depth + "]" * self.depth
+        return "{ a = " * self.depth + "1" + " }" * self.depth
+
 floats = st.floats(allow_nan=True, allow_infinity=True)
 magnitudes = st.sampled_from([0.0, -0.0, -1.0, 1e-9, 5e-324, 1e9, 1e200, 1e308, -1e308, math.inf, -math.inf,
                               math.nan, 2.0**63, 59.999, 60.001, 100_000.0, 100_001.0, 86_400.0])
@@ -74,6 +87,7 @@ values = st.one_of(
     st.lists(st.lists(st.one_of(floats, magnitudes), min_size=2, max_size=2), max_size=5),
     st.dictionaries(st.sampled_from(["min", "max", "x"]), floats, max_size=2),
     st.just(DELETE),
+    st.builds(Deep, st.sampled_from([2, 31, 33, 1000, 5000]), st.sampled_from(["[", "{"])),
 )
 NUMERIC = [p for p, v in _leaves(BASE) if isinstance(v, (int, float)) and not isinstance(v, bool)]
 mutation = st.one_of(
@@ -118,6 +132,8 @@ def _apply(data, mut):
 
 
 def _toml_value(v) -> str:
+    if isinstance(v, Deep):
+        return v.toml()
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, int):

@@ -161,11 +161,22 @@ class CampaignStore:
         """
         store = cls(root, config)
         root = store.root
-        # dangling link, a file on the way, a folder that cannot be created or written: exit 2 first
-        check_output_dir(root, "campaign", force=True)
+        if root.exists() or root.is_symlink():
+            # a dangling link, not a folder, a folder that cannot be written: exit 2 first
+            check_output_dir(root, "campaign", force=True)
+        else:
+            # no probe folder: a campaign started at the same moment may be creating this one
+            anc = root.absolute().parent
+            while not (anc.exists() or anc.is_symlink()):
+                anc = anc.parent
+            if not anc.is_dir():
+                raise InputError(f"{anc} is not a folder", key="out", file=str(root))
         store._check(force, clean=False)  # refusals before anything is created
         try:
             store.shard_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(f"cannot create the folder: {exc.strerror or exc}", key="out", file=str(root)) from None
+        try:
             store._lock()
         except OSError as exc:
             raise InputError(f"cannot write: {exc.strerror or exc}", key="out", file=str(root)) from None
