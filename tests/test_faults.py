@@ -96,10 +96,10 @@ _ENTRY = ("import sys; sys.stderr.write('started\\n'); sys.stderr.flush(); "
           "from fwca_fdm.cli import main; sys.exit(main(sys.argv[1:]))")
 
 
-@pytest.mark.parametrize("delay_s", [0.05, 0.1, 0.25, 0.5])
+@pytest.mark.parametrize("delay_s", [0.1, 0.25, 0.5, 0.8])
 def test_ctrl_c_while_the_command_line_loads_prints_one_line(delay_s, tmp_path):
     # what the `fwca` entry script does, with a mark once the interpreter itself is up
-    p = subprocess.Popen([sys.executable, "-c", _ENTRY, "run", "head_on", "--out", str(tmp_path / "o")],
+    p = subprocess.Popen([sys.executable, "-c", _ENTRY, "run", "head_on", "--model", "fdm", "--out", str(tmp_path / "o")],
                          env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     assert p.stderr.readline() == b"started\n"
     time.sleep(delay_s)
@@ -107,8 +107,8 @@ def test_ctrl_c_while_the_command_line_loads_prints_one_line(delay_s, tmp_path):
     _, err = p.communicate(timeout=60)
     err = err.decode()
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
-    if p.returncode != 0:  # (a run that finished first is fine too)
-        assert p.returncode == 130 and err.strip().splitlines() == ["fwca: interrupted"], (p.returncode, err)
+    # (an FDM run lasts seconds: the signal never lands after the command has ended)
+    assert p.returncode == 130 and err.strip().splitlines() == ["fwca: interrupted"], (p.returncode, err)
 
 
 # --------------------------------------------------------------------------- output contract: links, changed files
