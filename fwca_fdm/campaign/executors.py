@@ -193,10 +193,11 @@ class DaskExecutor:
         cluster = None
         if self.local is not None:
             # Its scheduler, nannies and workers start with Ctrl-C ignored (as the pool's workers):
-            # the parent stops them, and their logs below ERROR stay out of the user's terminal.
+            # the parent stops them, and their logs below ERROR stay out of the user's terminal. Its
+            # HTTP server takes a free port (the default 8787 may be another cluster's: a warning).
             with _sigint_ignored():
                 cluster = LocalCluster(n_workers=self.local, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=logging.ERROR)
+                                       dashboard_address=":0", silence_logs=logging.ERROR)
             client = Client(cluster)
         else:
             try:

@@ -639,14 +639,15 @@ def parse_scenario(data: dict, *, name: str = "scenario", source: str = "", dens
         raise InputError(f"must be at least one control period (params.control_period_s = "
                          f"{params.control_period_s:g} s), got {duration:g} s", key="duration_s")
     fdm = _fdm(_table(data.get("fdm", {}), "fdm"))
-    # checked here for every model (docs/scenarios.md), not only when the FDM flies
-    steps = params.control_period_s * fdm.rate_hz
-    if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
-        raise InputError(f"{fdm.rate_hz:g} Hz is not a whole multiple of the control rate "
-                         f"1/{params.control_period_s:g} s", key="fdm.rate_hz")
     stored = len(uavs) <= B.DENSE_AUTO_N if dense is None else not dense
     B.check_work(duration_s=duration, control_period_s=params.control_period_s, n_uav=len(uavs),
                  fdm_rate_hz=fdm.rate_hz, stored_log=stored, fdm=stored)
+    # A rate_hz the file gives is checked for every model (docs/scenarios.md), not only when the FDM
+    # flies; the default rate with an unusual control period is left to the FDM backend's check.
+    steps = params.control_period_s * fdm.rate_hz
+    if "rate_hz" in data.get("fdm", {}) and (abs(steps - round(steps)) > 1e-6 or round(steps) < 1):
+        raise InputError(f"{fdm.rate_hz:g} Hz is not a whole multiple of the control rate "
+                         f"1/{params.control_period_s:g} s", key="fdm.rate_hz")
     return Scenario(
         name=_name(data["name"], "name") if "name" in data else B.name_from_stem(name),
         description=desc,
