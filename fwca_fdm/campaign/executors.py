@@ -16,21 +16,25 @@ a task's output is a pure function of the task.
 from __future__ import annotations
 
 import contextlib
-import ctypes
+import logging
 import multiprocessing
 import os
 import signal
+import socket
 import sys
 import threading
 import time
+import urllib.parse
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 from fwca_fdm.errors import InputError
+from fwca_fdm.procs import die_with_parent
 
 #: longest a wait blocks before the parent looks for Ctrl-C again, s
 _POLL_S = 0.25
-_PR_SET_PDEATHSIG = 1
+#: how long the check before a campaign waits for a scheduler to accept a connection, s
+_REACH_S = 5.0
 
 
 def worker_init(parent_pid: int) -> None:
@@ -42,13 +46,7 @@ def worker_init(parent_pid: int) -> None:
     process group and the parent terminates the workers itself.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if sys.platform.startswith("linux"):
-        try:
-            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-        except (OSError, AttributeError):  # pragma: no cover - libc without prctl
-            pass
-    if os.getppid() != parent_pid:  # parent died before prctl took effect
-        os._exit(1)
+    die_with_parent(parent_pid)
 
     def watch():
         while True:
@@ -99,6 +97,9 @@ class PoolExecutor:
 
     def __repr__(self) -> str:
         return f"process pool ({self.workers} workers)"
+
+    def preflight(self) -> None:
+        """Nothing to check before the run (a local pool needs nothing outside this process)."""
 
     def run(self, fn: Callable, tasks: Iterable) -> Iterator:
         """Yield ``(task, fn(task))`` as tasks finish (at most 2 x workers in flight)."""
@@ -165,11 +166,22 @@ class DaskExecutor:
             if not k.isdigit() or not 1 <= int(k) <= 256:
                 raise InputError(f"local:K needs K in [1, 256], got {address!r}", key="scheduler")
             self.local = int(k)
-        elif address.startswith("tcp://") and ":" in address[6:]:
+        elif address.startswith("tcp://"):
             self.local = None
+            self.host, self.port = _host_port(address)
         else:
             raise InputError(f"must be tcp://HOST:PORT or local:K, got {address!r}", key="scheduler")
         self.address = address
+
+    def preflight(self) -> None:
+        """Refuse (exit 2) a scheduler that does not accept a connection, before anything is written."""
+        if self.local is not None:
+            return
+        try:
+            socket.create_connection((self.host, self.port), timeout=_REACH_S).close()
+        except OSError as exc:
+            raise InputError(f"cannot reach the scheduler at {self.address}: {exc.strerror or exc}",
+                             key="scheduler") from None
 
     def __repr__(self) -> str:
         return f"dask {self.address}"
@@ -180,23 +192,63 @@ class DaskExecutor:
 
         cluster = None
         if self.local is not None:
-            cluster = LocalCluster(n_workers=self.local, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+            # Its scheduler, nannies and workers start with Ctrl-C ignored (as the pool's workers):
+            # the parent stops them, and their logs below ERROR stay out of the user's terminal. Its
+            # HTTP server takes a free port (the default 8787 may be another cluster's: a warning).
+            with _sigint_ignored():
+                cluster = LocalCluster(n_workers=self.local, threads_per_worker=1, processes=True,
+                                       dashboard_address=":0", silence_logs=logging.ERROR)
             client = Client(cluster)
         else:
             try:
                 client = Client(self.address, timeout=10)
             except OSError as exc:
                 raise InputError(f"cannot reach the scheduler: {exc}", key="scheduler") from None
+        clean = False
         try:
             tasks = list(tasks)
             futures = {client.submit(fn, t, pure=False): t for t in tasks}
             for fut in as_completed(list(futures)):
                 yield futures[fut], fut.result()
+            clean = True
         finally:
+            if not clean:  # Ctrl-C or an error: what the shut-down logs of cancelled tasks is no news
+                _quiet_distributed()
             client.close()
             if cluster is not None:
-                cluster.close()
+                _close_local(cluster, clean)
+
+
+def _quiet_distributed() -> None:
+    """Raise the ``distributed`` loggers of this process to CRITICAL (for the rest of a stopped run)."""
+    for name in ("distributed", "distributed.worker", "distributed.nanny", "distributed.scheduler",
+                 "distributed.client", "distributed.core", "distributed.worker.state_machine"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
+def _close_local(cluster, clean: bool) -> None:
+    """Close a LocalCluster; after a stop, kill its worker processes rather than wait for their tasks."""
+    if not clean:
+        for nanny in list(getattr(cluster, "workers", {}).values()):
+            pid = getattr(nanny, "pid", None)  # the worker process of an in-process Nanny
+            if pid:
+                with contextlib.suppress(OSError):
+                    os.kill(pid, signal.SIGKILL)
+    with contextlib.suppress(Exception):
+        cluster.close(timeout=2 if not clean else None)
+
+
+def _host_port(address: str) -> tuple:
+    """``(host, port)`` of ``tcp://HOST:PORT`` (IPv6 in brackets), or InputError."""
+    bad = f"must be tcp://HOST:PORT with a port in [1, 65535] (IPv6 as [::1]), got {address!r}"
+    try:
+        parts = urllib.parse.urlsplit(address)
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        raise InputError(bad, key="scheduler") from None
+    if not host or port is None or not 1 <= port <= 65535 or parts.path or parts.query or parts.fragment:
+        raise InputError(bad, key="scheduler")
+    return host, port
 
 
 def make_executor(workers: int | None = None, scheduler: str | None = None):

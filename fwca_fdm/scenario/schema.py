@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 import os
 import stat
-import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -22,6 +21,7 @@ from fwca_fdm.jsbsim.realism import REALISM_EFFECTS, REALISM_LEVELS
 from fwca_fdm.law.params import LawParams
 from fwca_fdm.resources import scenarios_dir
 from fwca_fdm.scenario import bounds as B
+from fwca_fdm.scenario import tomlread
 from fwca_fdm.scenario.judge import MAX_JUDGE_RADIUS_M, Judge
 
 _TOP_KEYS = {"name", "description", "duration_s", "seed", "params", "guidance", "comms", "fdm",
@@ -644,6 +644,12 @@ def parse_scenario(data: dict, *, name: str = "scenario", source: str = "", dens
     stored = (None if len(uavs) <= B.DENSE_AUTO_N else False) if dense is None else not dense
     B.check_work(duration_s=duration, control_period_s=params.control_period_s, n_uav=len(uavs),
                  fdm_rate_hz=fdm.rate_hz, stored_log=stored, fdm=stored is not False)
+    # A rate_hz the file gives is checked for every model (docs/scenarios.md), not only when the FDM
+    # flies; the default rate with an unusual control period is left to the FDM backend's check.
+    steps = params.control_period_s * fdm.rate_hz
+    if "rate_hz" in data.get("fdm", {}) and (abs(steps - round(steps)) > 1e-6 or round(steps) < 1):
+        raise InputError(f"{fdm.rate_hz:g} Hz is not a whole multiple of the control rate "
+                         f"1/{params.control_period_s:g} s", key="fdm.rate_hz")
     return Scenario(
         name=_name(data["name"], "name") if "name" in data else B.name_from_stem(name),
         description=desc,
@@ -699,9 +705,7 @@ def load_scenario(spec: str | Path, *, dense: bool | None = None) -> Scenario:
     """
     path = resolve_scenario_path(spec)
     try:
-        data = tomllib.loads(_read_small_regular_file(path, str(spec)))
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"malformed TOML: {exc}", file=str(spec)) from None
+        data = tomlread.loads(_read_small_regular_file(path, str(spec)), str(spec))
     except UnicodeDecodeError as exc:
         raise InputError(f"not UTF-8 text: {exc}", file=str(spec)) from None
     except OSError as exc:
