@@ -415,7 +415,9 @@ def test_cli_writes_summary_report_and_json(tmp_path, capsys):
     assert set(printed["results"]["kinematic"]) == {"none", "combined"}
     assert set(printed["results"]["kinematic"]["combined"]) == {
         "n", "n_failed", "p_nmac", "p_nmac_ci95", "risk_ratio", "risk_ratio_ci95", "induced_ratio", "p_lowc",
-        "lowc_ratio"}
+        "lowc_ratio", "nmac_count", "nmac_count_nominal", "nmac_weighted", "nmac_weighted_nominal", "p_nmac_sd",
+        "p_nmac_sd_bootstrap", "p_nmac_ci95_bootstrap", "risk_ratio_sd", "risk_ratio_sd_bootstrap",
+        "risk_ratio_ci95_bootstrap", "warnings"}
     for png in ("rr.png", "min_separation_cdf.png", "rr_by_angle.png"):
         assert (out / png).stat().st_size > 1000
     assert "combined" in (out / "report.md").read_text()

@@ -58,7 +58,7 @@ def _rr_plot(summary: dict, config: CampaignConfig, path: Path) -> str:
     ax.axhline(1.0, color="grey", lw=0.8, ls=":")
     ax.set_xticks(range(len(variants)), variants, rotation=30, ha="right")
     ax.set_ylabel("risk ratio P(NMAC|law) / P(NMAC|none)")
-    ax.set_title(f"{config.name}: risk ratio with 95 % paired-bootstrap CI")
+    ax.set_title(f"{config.name}: risk ratio with 95 % CI")
     ax.legend()
     fig.tight_layout()
     return _save(fig, path)
@@ -183,17 +183,24 @@ def write_report(out: Path, config: CampaignConfig, columns: dict, summary: dict
     intro = (f"{summary['encounters']} encounters of {config.encounter.n_uav} UAVs, seed {config.seed}, "
              f"{config.duration_s:g} s each; models {', '.join(config.models)}; every variant flies the same "
              f"encounters as `none` (nominal). NMAC: separation below {j.nmac_m:g} m; loss of well clear: below "
-             f"{j.well_clear_m:g} m. Weighted by the encounter model's importance weights; 95 % CIs from a paired "
-             f"percentile bootstrap ({config.resamples} resamples). Complete: {summary['complete']}.")
-    header = ("| model | variant | n | failed | P(NMAC) | 95 % CI | risk ratio | 95 % CI | induced | P(LoWC) | "
-              "LoWC ratio |")
+             f"{j.well_clear_m:g} m. Weighted by the encounter model's importance weights; 95 % CIs: a paired "
+             f"percentile bootstrap ({config.resamples} resamples) hulled with an exact interval on effective "
+             f"counts, so an RR of 0 keeps its upper bound (docs/campaigns.md). Complete: {summary['complete']}.")
+    header = ("| model | variant | n | failed | NMACs (mitigated / nominal) | P(NMAC) | 95 % CI | risk ratio | "
+              "95 % CI | SD analytic / bootstrap | induced | P(LoWC) | LoWC ratio |")
     lines = [f"# Campaign `{config.name}`", "", config.description, "", intro, "", header,
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    warned = []
     for model, variants in summary["results"].items():
         for v, r in variants.items():
-            lines.append(f"| {model} | {v} | {r['n']} | {r['n_failed']} | {_fmt(r['p_nmac'])} | "
+            lines.append(f"| {model} | {v} | {r['n']} | {r['n_failed']} | {r['nmac_count']} / "
+                         f"{r['nmac_count_nominal']} | {_fmt(r['p_nmac'])} | "
                          f"{_ci(r['p_nmac_ci95'])} | {_fmt(r['risk_ratio'])} | {_ci(r['risk_ratio_ci95'])} | "
+                         f"{_fmt(r['risk_ratio_sd'], 3)} / {_fmt(r['risk_ratio_sd_bootstrap'], 3)} | "
                          f"{_fmt(r['induced_ratio'])} | {_fmt(r['p_lowc'])} | {_fmt(r['lowc_ratio'])} |")
+            warned += [(model, v, w) for w in r["warnings"] if v != NOMINAL]
+    lines += ["", "## Checks (DEGAS, warnings only)", ""]
+    lines += ([f"- {model} / {v}: `{w['check']}`: {w['message']}" for model, v, w in warned] or ["None fired."])
     lines += ["", f"![risk ratio]({figs['rr']})", ""]
     if "cdf" in figs:
         lines += ["Weighted CDF of the minimum separation:", "", f"![CDF]({figs['cdf']})", "",

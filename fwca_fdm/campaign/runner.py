@@ -103,7 +103,8 @@ def run_campaign(config: CampaignConfig, out: Path, *, executor=None, until_rel_
     if until_rel_ci is None:
         prefix = len(tasks)
     columns = _load(store, used, results)
-    stats = summarise(columns, config.models, config.variants, resamples=config.resamples, seed=config.seed)
+    stats = summarise(columns, config.models, config.variants, resamples=config.resamples, seed=config.seed,
+                      nmac_m=config.judge.nmac_m)
     summary = {"campaign": config.name, "encounters": int(sum(t.count for t in used)), "seed": config.seed,
                "complete": bool(met or (until_rel_ci is None)), "results": stats}
     out = Path(out)

@@ -11,25 +11,55 @@ encounters,
   with the logic),
 * ``p_lowc`` and ``lowc_ratio`` the same for loss of well clear.
 
-The 95 % intervals of ``p_nmac`` and ``RR`` come from one paired percentile
-bootstrap over encounters (:func:`scipy.stats.bootstrap` resampling the
-encounter index, so a resample keeps the nominal and mitigated runs of an
-encounter together), seeded from the campaign seed. Encounters where the
+The reported 95 % intervals of ``p_nmac`` and ``RR`` are the hull (smallest
+interval holding both) of
+
+* a paired percentile bootstrap over encounters (:func:`scipy.stats.bootstrap`
+  resampling the encounter index, so a resample keeps the nominal and
+  mitigated runs of an encounter together), seeded from the campaign seed:
+  right for many events, but it collapses to [0, 0] when no mitigated NMAC
+  was seen, and undercovers for a handful;
+* an exact interval on effective counts (:func:`exact_intervals`): for RR a
+  Clopper-Pearson interval on the weighted share of mitigated NMACs among the
+  encounters with an NMAC in either run (Kish effective sample size, as
+  Korn & Graubard do for weighted proportions), divided by the share with a
+  nominal NMAC; for P(NMAC) a Garwood (exact Poisson) interval on the
+  effective number of NMACs ``(sum w m)^2 / sum w^2 m``, scaled by the mean
+  event weight ``sum w^2 m / sum w m`` (with no NMAC, the nominal NMACs'
+  mean weight stands in). With zero events it gives the positive upper bound
+  ``1 - 0.025^(1/n_eff)`` (about 3.7 / n_eff) instead of 0.
+
+The hull keeps the coverage of the better of the two in each regime (tested by
+simulation against known truth, ``docs/campaigns.md``). Encounters where the
 variant's run or its nominal twin failed are left out of that variant's
-figures and counted in ``n_failed``. ``none`` has RR = 1 exactly.
+figures and counted in ``n_failed``. ``none`` (and any variant whose records
+equal the nominal ones on every encounter) has RR = 1 and CI [1, 1] exactly.
 """
 from __future__ import annotations
 
 import math
 import warnings
+from enum import Enum
 
 import numpy as np
+from scipy.stats import beta as beta_dist
 from scipy.stats import bootstrap
+from scipy.stats import gamma as gamma_dist
 
 from fwca_fdm.campaign.config import NOMINAL
 from fwca_fdm.sim.outcome import Outcome
 
 _Z95 = 1.959963984540054
+_ALPHA = 0.05
+
+
+class Check(Enum):
+    """The DEGAS checks reported as warnings (``code/metrics_code/``)."""
+
+    #: ``checkRiskRatio.m``: a CI half-width (either side) exceeds half the ratio
+    RISK_RATIO_CI = "risk_ratio_ci"
+    #: ``checkNmacBounds.m``: the sampled miss distances never leave the NMAC volume
+    NMAC_BOUNDS = "nmac_bounds"
 
 
 def _f(x) -> float | None:
@@ -48,8 +78,105 @@ def _ratio(num, den):
     return r
 
 
+def clopper_pearson(x, n):
+    """Exact (Clopper-Pearson) 95 % interval of a binomial proportion, on real-valued counts.
+
+    Parameters
+    ----------
+    x, n : array_like
+        Successes and trials (effective counts need not be integers), ``0 <= x <= n``, ``n > 0``.
+
+    Returns
+    -------
+    lo, hi : ndarray
+        Beta quantiles ``B(a/2; x, n - x + 1)`` and ``B(1 - a/2; x + 1, n - x)``; 0 at ``x = 0``, 1 at ``x = n``.
+    """
+    x, n = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(n, dtype=float))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lo = np.where(x > 0, beta_dist.ppf(_ALPHA / 2, np.maximum(x, 1e-300), n - x + 1.0), 0.0)
+        hi = np.where(x < n, beta_dist.ppf(1 - _ALPHA / 2, x + 1.0, np.maximum(n - x, 1e-300)), 1.0)
+    return lo, hi
+
+
+def garwood(x):
+    """Exact (Garwood) 95 % interval of a Poisson mean from a real-valued count ``x >= 0``: ``(lo, hi)``."""
+    x = np.asarray(x, dtype=float)
+    lo = np.where(x > 0, gamma_dist.ppf(_ALPHA / 2, np.maximum(x, 1e-300)), 0.0)
+    return lo, gamma_dist.ppf(1 - _ALPHA / 2, x + 1.0)
+
+
+def fay_feuer(y, v, w_max):
+    """Fay & Feuer's 95 % gamma interval of a weighted Poisson sum, vectorised.
+
+    Parameters
+    ----------
+    y : array_like
+        Observed weighted sum ``sum w x``.
+    v : array_like
+        Its variance estimate ``sum w^2 x``.
+    w_max : array_like
+        Largest weight an event can carry (the upper bound adds one such event, so it stays
+        positive at ``y = 0``).
+
+    Returns
+    -------
+    lo, hi : ndarray
+    """
+    y, v, w_max = np.broadcast_arrays(*(np.asarray(q, dtype=float) for q in (y, v, w_max)))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lo = np.where(y > 0, gamma_dist.ppf(_ALPHA / 2, y * y / np.where(v > 0, v, 1.0)) * v / np.where(y > 0, y, 1.0),
+                      0.0)
+        yu, vu = y + w_max, v + w_max * w_max
+        hi = np.where(yu > 0, gamma_dist.ppf(1 - _ALPHA / 2, yu * yu / np.where(vu > 0, vu, 1.0)) * vu
+                      / np.where(yu > 0, yu, 1.0), 0.0)
+    return lo, hi
+
+
+def exact_intervals(w, m, m_nom) -> dict:
+    """Exact 95 % intervals on effective counts for RR and P(NMAC), vectorised over leading axes.
+
+    Parameters
+    ----------
+    w : ndarray, shape (..., E)
+        Importance weights (positive).
+    m, m_nom : ndarray of 0/1, shape (..., E)
+        Mitigated and nominal NMAC indicators of the same encounters.
+
+    Returns
+    -------
+    dict of ndarray, shape (..., 2)
+        ``risk_ratio`` (nan where no nominal NMAC) and ``p_nmac``; see the module docstring.
+    """
+    w, m, m_nom = (np.asarray(a, dtype=float) for a in (w, m, m_nom))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # P(NMAC) numerator A = sum w m as a weighted Poisson sum: Fay & Feuer's gamma interval (mean A,
+        # variance sum w^2 m; the upper bound adds one more event of the largest weight w_M at stake)
+        a, a2 = (w * m).sum(axis=-1), (w * w * m).sum(axis=-1)
+        b, b2 = (w * m_nom).sum(axis=-1), (w * w * m_nom).sum(axis=-1)
+        u = np.maximum(m, m_nom)
+        w_max = np.where(u.any(axis=-1), (w * u).max(axis=-1, initial=0.0), w.max(axis=-1, initial=0.0))
+        a_lo, a_hi = fay_feuer(a, a2, w_max)
+        sw = w.sum(axis=-1)
+        p = np.stack([a_lo / sw, a_hi / sw], axis=-1)
+        # RR = q_a / q_b on U = {NMAC in either run}: q_a (mitigated share of U) as a binomial proportion
+        # on effective counts in units of the mitigated events' mean weight, which keeps the pairing
+        # (RR near 1 is tight); hulled with A's interval over the nominal B, which keeps heavy events
+        scale = np.where(a > 0, a2 / np.where(a > 0, a, 1.0),
+                         np.where(b > 0, b2 / np.where(b > 0, b, 1.0), w_max))
+        x = np.where(a > 0, a * a / np.where(a2 > 0, a2, 1.0), 0.0)
+        wu = (w * u).sum(axis=-1)
+        n_eff = np.maximum(wu / np.where(scale > 0, scale, 1.0), x)
+        q_b = b / np.where(wu > 0, wu, 1.0)
+        lo, hi = clopper_pearson(x, np.where(n_eff > 0, n_eff, 1.0))
+        ok = (q_b > 0) & (n_eff > 0)
+        bb = np.where(ok, b, 1.0)
+        rr = np.stack([np.where(ok, np.minimum(lo / np.where(ok, q_b, 1.0), a_lo / bb), np.nan),
+                       np.where(ok, np.maximum(hi / np.where(ok, q_b, 1.0), a_hi / bb), np.nan)], axis=-1)
+    return {"risk_ratio": rr, "p_nmac": p}
+
+
 def per_encounter(columns: dict, model: str, variants) -> dict:
-    """Per-encounter arrays of one model: ``weight``, ``angle`` and per variant ``nmac``/``lowc``/``failed``/``sep``.
+    """Per-encounter arrays of one model: ``weight``, ``angle``, ``hmd`` and per variant ``nmac``/``lowc``/``failed``/``sep``.
 
     Rows of every variant are aligned on the encounter index.
     """
@@ -58,7 +185,8 @@ def per_encounter(columns: dict, model: str, variants) -> dict:
     order = np.argsort(columns["encounter"][base], kind="stable")
     enc = columns["encounter"][base][order]
     out = {"encounter": enc, "weight": columns["weight"][base][order],
-           "angle": columns["approach_angle_deg"][base][order], "variants": {}}
+           "angle": columns["approach_angle_deg"][base][order], "hmd": columns["hmd_m"][base][order],
+           "variants": {}}
     for v in variants:
         sel = sel_model & (columns["variant"] == v)
         o = np.argsort(columns["encounter"][sel], kind="stable")
@@ -71,15 +199,48 @@ def per_encounter(columns: dict, model: str, variants) -> dict:
     return out
 
 
+def _sd_ratio(w, m, m_nom) -> float | None:
+    """Analytic (delta-method) standard deviation of RR = sum w m / sum w m_nom (None when undefined)."""
+    a, b = w * m, w * m_nom
+    sb = b.sum()
+    if sb <= 0:
+        return None
+    r = a.sum() / sb
+    return float(math.sqrt(float(((a - r * b) ** 2).sum())) / sb)
+
+
+def _sd_mean(w, m) -> float | None:
+    """Analytic standard deviation of the self-normalised mean sum w m / sum w (None when undefined)."""
+    sw = w.sum()
+    if sw <= 0:
+        return None
+    p = (w * m).sum() / sw
+    return float(math.sqrt(float(((w * (m - p)) ** 2).sum())) / sw)
+
+
 def delta_rel_half_width(w, m, m_nom) -> float:
-    """Delta-method 95 % half-width of RR over RR (a cheap stopping check; inf when undefined)."""
+    """Delta-method 95 % half-width of RR over RR (a cheap stopping check; inf when undefined).
+
+    0 when no mitigated NMAC was seen against nominal ones: such a variant is judged by the
+    zero-event rule of :func:`meets_rel_ci` on its exact upper bound, not by a relative width.
+    """
     a, b = w * m, w * m_nom
     sa, sb = a.sum(), b.sum()
-    if sb <= 0 or sa <= 0:
+    if sb <= 0:
         return math.inf
+    if sa <= 0:
+        return 0.0
     r = sa / sb
     se = math.sqrt(float(((a - r * b) ** 2).sum())) / sb
     return _Z95 * se / r
+
+
+def _hull(a, b) -> list | None:
+    """Smallest interval holding the finite intervals among ``a`` and ``b`` (None if neither is)."""
+    parts = [x for x in (a, b) if x is not None and all(math.isfinite(v) for v in x)]
+    if not parts:
+        return None
+    return [float(min(x[0] for x in parts)), float(max(x[1] for x in parts))]
 
 
 def variant_stats(w, m, m_nom, lowc, lowc_nom, *, resamples: int, seed: int) -> dict:
@@ -92,10 +253,23 @@ def variant_stats(w, m, m_nom, lowc, lowc_nom, *, resamples: int, seed: int) -> 
     m, m_nom, lowc, lowc_nom : ndarray of 0/1, shape (E,)
     resamples : int
     seed : int
+
+    Returns
+    -------
+    dict
+        ``p_nmac``, ``risk_ratio`` and their reported 95 % intervals (``*_ci95``: hull of the
+        bootstrap ``*_ci95_bootstrap`` and :func:`exact_intervals`), analytic (``*_sd``) and
+        bootstrap (``*_sd_bootstrap``) standard deviations, the counts (``nmac_count``,
+        ``nmac_count_nominal`` raw; ``nmac_weighted``, ``nmac_weighted_nominal`` = sum of weights),
+        ``induced_ratio``, ``p_lowc``, ``lowc_ratio``.
     """
     n = len(w)
     res = {"n": int(n), "p_nmac": None, "p_nmac_ci95": None, "risk_ratio": None, "risk_ratio_ci95": None,
-           "induced_ratio": None, "p_lowc": None, "lowc_ratio": None}
+           "induced_ratio": None, "p_lowc": None, "lowc_ratio": None,
+           "nmac_count": int(np.count_nonzero(m)), "nmac_count_nominal": int(np.count_nonzero(m_nom)),
+           "nmac_weighted": float((w * m).sum()), "nmac_weighted_nominal": float((w * m_nom).sum()),
+           "p_nmac_sd": None, "p_nmac_sd_bootstrap": None, "p_nmac_ci95_bootstrap": None,
+           "risk_ratio_sd": None, "risk_ratio_sd_bootstrap": None, "risk_ratio_ci95_bootstrap": None}
     if n == 0:
         return res
     sw = w.sum()
@@ -105,9 +279,11 @@ def variant_stats(w, m, m_nom, lowc, lowc_nom, *, resamples: int, seed: int) -> 
     res["induced_ratio"] = _f(_ratio((w * m * (1.0 - m_nom)).sum(), wn.sum()))
     res["p_lowc"] = _f((w * lowc).sum() / sw)
     res["lowc_ratio"] = _f(_ratio((w * lowc).sum(), (w * lowc_nom).sum()))
+    res["p_nmac_sd"] = _f(_sd_mean(w, m))
+    same = bool(np.array_equal(m, m_nom))
+    res["risk_ratio_sd"] = 0.0 if same and res["risk_ratio"] is not None else _f(_sd_ratio(w, m, m_nom))
     if n < 2:
         return res
-    same = bool(np.array_equal(m, m_nom))
 
     def stat(idx, axis=-1):
         idx = idx.astype(np.intp)
@@ -122,15 +298,55 @@ def variant_stats(w, m, m_nom, lowc, lowc_nom, *, resamples: int, seed: int) -> 
                          method="percentile", confidence_level=0.95, rng=np.random.default_rng(seed),
                          batch=max(1, min(resamples, 20_000_000 // max(n, 1))))
     lo, hi = boot.confidence_interval
+    sd = boot.standard_error
+    exact = exact_intervals(w, m, m_nom)
     if math.isfinite(lo[0]) and math.isfinite(hi[0]):
-        res["p_nmac_ci95"] = [float(lo[0]), float(hi[0])]
-    if res["risk_ratio"] is not None and math.isfinite(lo[1]) and math.isfinite(hi[1]):
-        res["risk_ratio_ci95"] = [float(lo[1]), float(hi[1])]
+        res["p_nmac_ci95_bootstrap"] = [float(lo[0]), float(hi[0])]
+    res["p_nmac_sd_bootstrap"] = _f(sd[0])
+    res["p_nmac_ci95"] = _hull(res["p_nmac_ci95_bootstrap"], [float(v) for v in exact["p_nmac"]])
+    if res["risk_ratio"] is not None:
+        res["risk_ratio_sd_bootstrap"] = _f(sd[1])
+        if math.isfinite(lo[1]) and math.isfinite(hi[1]):
+            res["risk_ratio_ci95_bootstrap"] = [float(lo[1]), float(hi[1])]
+        # a variant flying exactly the nominal records has RR = 1 by construction, not by estimate
+        res["risk_ratio_ci95"] = ([1.0, 1.0] if same else
+                                  _hull(res["risk_ratio_ci95_bootstrap"], [float(v) for v in exact["risk_ratio"]]))
     return res
 
 
-def summarise(columns: dict, models, variants, *, resamples: int, seed: int) -> dict:
-    """``{model: {variant: figures}}`` (see :func:`variant_stats`, plus ``n_failed``)."""
+def checks(figures: dict, hmd_m, nmac_m: float | None) -> list:
+    """The DEGAS warnings for one variant's figures: a list of ``{"check", "message"}``.
+
+    Parameters
+    ----------
+    figures : dict
+        From :func:`variant_stats`.
+    hmd_m : ndarray, m, shape (E,)
+        Sampled miss distances of the encounters.
+    nmac_m : float or None, m
+        Horizontal size of the NMAC volume (None: the bounds check is skipped).
+    """
+    out = []
+    rr, ci = figures["risk_ratio"], figures["risk_ratio_ci95"]
+    if rr is not None and ci is not None and max(rr - ci[0], ci[1] - rr) > 0.5 * rr:
+        what = ("no mitigated NMAC: the ratio is known only as an upper bound" if rr == 0.0 else
+                "more encounters are needed before the ratio can be cited")
+        out.append({"check": Check.RISK_RATIO_CI.value,
+                    "message": f"a 95 % CI half-width ({max(rr - ci[0], ci[1] - rr):.3g}) exceeds half the risk "
+                               f"ratio ({rr:.3g}): {what}"})
+    hmd = np.abs(np.asarray(hmd_m, dtype=float))
+    if nmac_m is not None and len(hmd) and not (hmd > nmac_m).any():
+        out.append({"check": Check.NMAC_BOUNDS.value,
+                    "message": f"no sampled miss distance leaves the NMAC volume ({nmac_m:g} m; largest "
+                               f"{hmd.max():.3g} m): the encounter model is narrower than what it judges"})
+    return out
+
+
+def summarise(columns: dict, models, variants, *, resamples: int, seed: int, nmac_m: float | None = None) -> dict:
+    """``{model: {variant: figures}}`` (see :func:`variant_stats`, plus ``n_failed`` and ``warnings``).
+
+    ``nmac_m`` (m) enables the NMAC-bounds check of :func:`checks`.
+    """
     out = {}
     for model in models:
         pe = per_encounter(columns, model, variants)
@@ -142,6 +358,7 @@ def summarise(columns: dict, models, variants, *, resamples: int, seed: int) -> 
             figs = variant_stats(pe["weight"][ok], cur["nmac"][ok], nom["nmac"][ok], cur["lowc"][ok],
                                  nom["lowc"][ok], resamples=resamples, seed=seed + 7919 * k)
             figs["n_failed"] = int((~ok).sum())
+            figs["warnings"] = checks(figs, pe["hmd"][ok], nmac_m)
             out[model][v] = figs
     return out
 
@@ -162,12 +379,24 @@ def rel_half_widths(columns: dict, models, variants) -> dict:
 
 
 def meets_rel_ci(results: dict, target: float) -> bool:
-    """Every non-nominal variant's RR CI half-width / RR is at most ``target``."""
+    """Every non-nominal variant of every model meets the relative-CI target.
+
+    A variant with RR > 0 meets it when its CI half-width / RR is at most ``target``. A variant
+    with RR = 0 (no mitigated NMAC) meets it when its upper bound is at most ``target`` times the
+    smallest positive RR of the other variants of its model, ``none`` (RR = 1) included: it is
+    then known to be at least 1 / target times better than every variant that had events.
+    """
     for variants in results.values():
+        positive = [r["risk_ratio"] for r in variants.values() if r["risk_ratio"] is not None and r["risk_ratio"] > 0]
         for v, r in variants.items():
             if v == NOMINAL:
                 continue
             rr, ci = r["risk_ratio"], r["risk_ratio_ci95"]
-            if rr is None or ci is None or rr <= 0 or 0.5 * (ci[1] - ci[0]) / rr > target:
+            if rr is None or ci is None:
+                return False
+            if rr == 0.0:
+                if not positive or ci[1] > target * min(positive):
+                    return False
+            elif 0.5 * (ci[1] - ci[0]) / rr > target:
                 return False
     return True
