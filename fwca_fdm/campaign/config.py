@@ -16,7 +16,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from fwca_fdm.errors import InputError
+from fwca_fdm.law.equipage import Equipage
 from fwca_fdm.law.params import LawParams
 from fwca_fdm.law.registry import LAWS
 from fwca_fdm.resources import campaigns_dir
@@ -51,7 +54,25 @@ ENCOUNTER_KEYS = {
     "min_start_separation_m": (250.0, (0.0, 10_000.0), False),
     "time_spread_s": (5.0, (0.0, 60.0), False),
     "altitude_m": (100.0, (10.0, 5000.0), False),
+    "approach_angle_min_deg": (0.0, (0.0, 180.0), False),
+    "approach_angle_max_deg": (180.0, (0.0, 180.0), False),
 }
+#: ``[encounter]`` true/false keys: default
+ENCOUNTER_FLAGS = {
+    "relative_speed_acceptance": True,
+    "miss_one_sided": False,
+}
+#: ``[encounter]`` keys naming a choice: the Enum of its values, default
+ENCOUNTER_CHOICES = {
+    "equipage": (Equipage, Equipage.ALL),
+}
+#: ``[encounter] speed_ranges_mps``: one ``[low, high]`` per UAV, each within this, m/s
+SPEED_RANGE_MPS = (1.0, 100.0)
+#: keys added after campaigns were first stored: left out of the configuration hash at their
+#: default, so a campaign folder made before they existed is still recognised (same results)
+_HASH_OPTIONAL = {"approach_angle_min_deg": 0.0, "approach_angle_max_deg": 180.0,
+                  "relative_speed_acceptance": True, "miss_one_sided": False, "equipage": Equipage.ALL.value,
+                  "speed_ranges_mps": None}
 #: ``[encounter]`` list keys: default
 ENCOUNTER_LISTS = {
     "proposal_edges_m": (50.0, 150.0),
@@ -96,6 +117,21 @@ class EncounterConfig:
         this of the common time.
     altitude_m : float, m
         Flight altitude of every UAV (FDM).
+    approach_angle_min_deg, approach_angle_max_deg : float, deg
+        Pairwise: |approach angle| (intruder heading relative to own, 0 = same
+        heading, 180 = head-on) uniform on this range before acceptance.
+    relative_speed_acceptance : bool
+        Pairwise: accept a draw with probability ``|v_rel| / (v_max,0 + v_max,1)``
+        (encounter rate of uncorrelated traffic); False accepts every draw.
+    miss_one_sided : bool
+        The miss distance (pairwise) or track offsets (converging) are
+        non-negative only: uniform on ``[0, hmd_max_m]`` (same weights).
+    speed_ranges_mps : tuple of (float, float) or None, m/s
+        Per-UAV speed ranges (one per UAV) in place of
+        ``speed_min_mps``/``speed_max_mps`` for everyone.
+    equipage : Equipage
+        Who runs the law: every UAV, or UAV 0 only (the others fly their
+        paths and still broadcast).
     """
 
     n_uav: int = 2
@@ -109,6 +145,19 @@ class EncounterConfig:
     min_start_separation_m: float = 250.0
     time_spread_s: float = 5.0
     altitude_m: float = 100.0
+    approach_angle_min_deg: float = 0.0
+    approach_angle_max_deg: float = 180.0
+    relative_speed_acceptance: bool = True
+    miss_one_sided: bool = False
+    speed_ranges_mps: tuple | None = None
+    equipage: Equipage = Equipage.ALL
+
+    def speed_bounds_mps(self) -> tuple:
+        """``(low, high)``, m/s, arrays of shape (n_uav,): each UAV's speed range."""
+        if self.speed_ranges_mps is None:
+            return (np.full(self.n_uav, self.speed_min_mps), np.full(self.n_uav, self.speed_max_mps))
+        lo, hi = zip(*self.speed_ranges_mps)
+        return np.array(lo, dtype=float), np.array(hi, dtype=float)
 
 
 @dataclass(frozen=True)
@@ -174,7 +223,8 @@ class CampaignConfig:
             return d
 
         enc = {k: getattr(self.encounter, k) for k in self.encounter.__dataclass_fields__}
-        enc = {k: list(v) if isinstance(v, tuple) else v for k, v in enc.items()}
+        enc = {k: [list(x) if isinstance(x, tuple) else x for x in v] if isinstance(v, tuple) else
+               (v.value if isinstance(v, Equipage) else v) for k, v in enc.items()}
         return {
             "name": self.name, "description": self.description, "encounters": self.encounters,
             "seed": self.seed, "chunk": self.chunk, "duration_s": self.duration_s,
@@ -196,6 +246,8 @@ class CampaignConfig:
         data = self.resolved()
         data.pop("encounters")
         data.pop("description")
+        data["encounter"] = {k: v for k, v in data["encounter"].items()
+                             if not (k in _HASH_OPTIONAL and v == _HASH_OPTIONAL[k])}
         blob = json.dumps(data, sort_keys=True, separators=(",", ":")).encode()
         return hashlib.sha256(blob).hexdigest()
 
@@ -246,9 +298,55 @@ def _number_list(value: Any, key: str) -> tuple:
     return tuple(out)
 
 
+def _flag(value: Any, key: str) -> bool:
+    if not isinstance(value, bool):
+        raise InputError(f"must be true or false, got {value!r}", key=key)
+    return value
+
+
+def _choice(value: Any, key: str, enum):
+    known = [e.value for e in enum]
+    if not isinstance(value, str) or value not in known:
+        raise InputError(f"must be one of {', '.join(repr(k) for k in known)}, got {value!r}", key=key)
+    return enum(value)
+
+
+def _speed_ranges(value: Any, n_uav: int) -> tuple:
+    key = "encounter.speed_ranges_mps"
+    if not isinstance(value, list) or len(value) != n_uav:
+        raise InputError(f"must be a list of {n_uav} [low, high] pairs (one per UAV), got {value!r}", key=key)
+    out = []
+    lo_b, hi_b = SPEED_RANGE_MPS
+    for i, pair in enumerate(value):
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise InputError(f"must be a [low, high] pair, got {pair!r}", key=f"{key}[{i}]")
+        lo, hi = _number_list(pair, f"{key}[{i}]")
+        if not lo_b <= lo <= hi <= hi_b:
+            raise InputError(f"must satisfy {lo_b:g} <= low <= high <= {hi_b:g} m/s, got {pair!r}", key=f"{key}[{i}]")
+        out.append((lo, hi))
+    return tuple(out)
+
+
 def _encounter(table: dict, duration_s: float, params: LawParams) -> EncounterConfig:
-    _no_unknown(table, set(ENCOUNTER_KEYS) | set(ENCOUNTER_LISTS), "encounter")
+    _no_unknown(table, set(ENCOUNTER_KEYS) | set(ENCOUNTER_LISTS) | set(ENCOUNTER_FLAGS) | set(ENCOUNTER_CHOICES)
+                | {"speed_ranges_mps"}, "encounter")
     kw = {k: _int_or_float(table.get(k, d), f"encounter.{k}", d, b, i) for k, (d, b, i) in ENCOUNTER_KEYS.items()}
+    kw.update({k: _flag(table.get(k, d), f"encounter.{k}") for k, d in ENCOUNTER_FLAGS.items()})
+    kw.update({k: _choice(table.get(k, d.value), f"encounter.{k}", e) for k, (e, d) in ENCOUNTER_CHOICES.items()})
+    if "speed_ranges_mps" in table:
+        if "speed_min_mps" in table or "speed_max_mps" in table:
+            raise InputError("give either speed_ranges_mps or speed_min_mps/speed_max_mps, not both",
+                             key="encounter.speed_ranges_mps")
+        kw["speed_ranges_mps"] = _speed_ranges(table["speed_ranges_mps"], kw["n_uav"])
+        kw["speed_min_mps"] = min(lo for lo, _ in kw["speed_ranges_mps"])
+        kw["speed_max_mps"] = max(hi for _, hi in kw["speed_ranges_mps"])
+    if kw["approach_angle_min_deg"] > kw["approach_angle_max_deg"]:
+        raise InputError(f"approach_angle_min_deg ({kw['approach_angle_min_deg']:g}) exceeds approach_angle_max_deg",
+                         key="encounter.approach_angle_min_deg")
+    if kw["n_uav"] > 2:
+        for k in ("approach_angle_min_deg", "approach_angle_max_deg", "relative_speed_acceptance"):
+            if k in table:
+                raise InputError("applies to the pairwise model only (n_uav = 2)", key=f"encounter.{k}")
     edges = _number_list(table.get("proposal_edges_m", list(ENCOUNTER_LISTS["proposal_edges_m"])),
                          "encounter.proposal_edges_m")
     weights = _number_list(table.get("proposal_weights", list(ENCOUNTER_LISTS["proposal_weights"])),
@@ -363,11 +461,15 @@ def load_campaign(spec: str | Path, overrides: dict | None = None) -> CampaignCo
         File, or name of a bundled campaign.
     overrides : dict or None
         Top-level keys (``encounters``, ``seed``, ``chunk``, ``models``, ``variants``)
-        replacing the file's; validated the same way.
+        and ``equipage`` (``[encounter] equipage``) replacing the file's; validated the same way.
     """
     data, path = load_campaign_data(spec)
     data = dict(data)
-    data.update({k: v for k, v in (overrides or {}).items() if v is not None})
+    overrides = dict(overrides or {})
+    equipage = overrides.pop("equipage", None)
+    data.update({k: v for k, v in overrides.items() if v is not None})
+    if equipage is not None:
+        data["encounter"] = {**_table(data, "encounter"), "equipage": equipage}
     try:
         return parse_campaign(data, source=str(path))
     except InputError as exc:

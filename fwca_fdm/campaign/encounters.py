@@ -2,11 +2,13 @@
 
 Pairwise (``n_uav = 2``), after ``em-pairing-uncor-importancesampling``:
 
-* speeds of both UAVs uniform on the envelope, own heading uniform on
-  [0, 2 pi), approach angle (intruder heading relative to own) uniform on
-  (-pi, pi]; the triple is accepted with probability ``|v_rel| / (2 v_max)``
-  (encounter rate of uncorrelated traffic is proportional to relative speed),
-  and only if ``|v_rel| t_cpa >= min_start_separation_m``;
+* speeds of both UAVs uniform on the envelope (or on each UAV's own range),
+  own heading uniform on [0, 2 pi), approach angle (intruder heading
+  relative to own) uniform on (-pi, pi] (or |angle| on a given range, fair
+  sign); the triple is accepted with probability
+  ``|v_rel| / (v_max,0 + v_max,1)`` (encounter rate of uncorrelated traffic is
+  proportional to relative speed; switchable off), and only if
+  ``|v_rel| t_cpa >= min_start_separation_m``;
 * time of the nominal closest approach ``t_cpa`` uniform;
 * real horizontal miss distance at CPA uniform on ``[-hmd_max, hmd_max]``;
   it is drawn from a piecewise-uniform proposal on ``|hmd|`` that favours
@@ -95,7 +97,11 @@ def _miss(rng: np.random.Generator, size, enc: EncounterConfig):
     b = rng.choice(len(probs), size=size, p=probs / probs.sum())
     width = np.diff(edges)
     mag = edges[b] + rng.random(size) * width[b]
+    # one-sided: the real density 1 / hmd_max on [0, hmd_max] over the proposal p_b / width_b gives the
+    # same weight as two-sided, so only the sign changes (the draw stays, keeping the stream)
     sign = np.where(rng.random(size) < 0.5, -1.0, 1.0)
+    if enc.miss_one_sided:
+        sign = np.ones(size)
     weight = width[b] / (enc.hmd_max_m * probs[b])
     return sign * mag, weight
 
@@ -105,19 +111,28 @@ def _unit(psi):
 
 
 def _pairwise(rng: np.random.Generator, count: int, enc: EncounterConfig):
-    vmax = enc.speed_max_mps
+    lo, hi = enc.speed_bounds_mps()
+    # the largest possible |v_rel| (head-on at both top speeds): acceptance probability |v_rel| / this
+    vrel_max = float(hi[0] + hi[1])
+    a_lo, a_hi = math.radians(enc.approach_angle_min_deg), math.radians(enc.approach_angle_max_deg)
+    full_circle = enc.approach_angle_min_deg == 0.0 and enc.approach_angle_max_deg == 180.0
     got = {k: [] for k in ("va", "vb", "psi_a", "chi", "t")}
     have = 0
     while have < count:
         m = max(64, 2 * (count - have))
-        va = rng.uniform(enc.speed_min_mps, vmax, m)
-        vb = rng.uniform(enc.speed_min_mps, vmax, m)
+        va = rng.uniform(lo[0], hi[0], m)
+        vb = rng.uniform(lo[1], hi[1], m)
         psi_a = rng.uniform(0.0, 2.0 * math.pi, m)
         chi = rng.uniform(-math.pi, math.pi, m)
+        if not full_circle:
+            # |chi| uniform on [a_lo, a_hi], the sign kept from the same draw
+            chi = np.where(chi < 0.0, -1.0, 1.0) * (a_lo + np.abs(chi) / math.pi * (a_hi - a_lo))
         t = rng.uniform(enc.t_cpa_min_s, enc.t_cpa_max_s, m)
         u = rng.random(m)
         vrel = np.hypot(vb * np.cos(chi) - va, vb * np.sin(chi))
-        ok = (u * 2.0 * vmax < vrel) & (vrel * t >= enc.min_start_separation_m)
+        ok = vrel * t >= enc.min_start_separation_m
+        if enc.relative_speed_acceptance:
+            ok &= u * vrel_max < vrel
         for k, v in (("va", va), ("vb", vb), ("psi_a", psi_a), ("chi", chi), ("t", t)):
             got[k].append(v[ok])
         have += int(ok.sum())
@@ -141,7 +156,9 @@ def _converging(rng: np.random.Generator, count: int, enc: EncounterConfig):
     while have < count:
         m = max(64, 2 * (count - have))
         psi = rng.uniform(0.0, 2.0 * math.pi, (m, n))
-        v = rng.uniform(enc.speed_min_mps, enc.speed_max_mps, (m, n))
+        lo, hi = enc.speed_bounds_mps()
+        v = (rng.uniform(enc.speed_min_mps, enc.speed_max_mps, (m, n)) if enc.speed_ranges_mps is None else
+             rng.uniform(lo, hi, (m, n)))
         t = rng.uniform(enc.t_cpa_min_s, enc.t_cpa_max_s, m)
         ti = t[:, None] + rng.uniform(-enc.time_spread_s, enc.time_spread_s, (m, n))
         off, w = _miss(rng, (m, n), enc)

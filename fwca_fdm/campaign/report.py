@@ -181,7 +181,10 @@ def write_report(out: Path, config: CampaignConfig, columns: dict, summary: dict
             figs["scatter"] = scatter
     j = config.judge
     intro = (f"{summary['encounters']} encounters of {config.encounter.n_uav} UAVs, seed {config.seed}, "
-             f"{config.duration_s:g} s each; models {', '.join(config.models)}; every variant flies the same "
+             f"{config.duration_s:g} s each; models {', '.join(config.models)}; equipage "
+             f"`{config.encounter.equipage.value}` ("
+             f"{'every UAV runs the law' if config.encounter.equipage.value == 'all' else 'only UAV 0 runs the law; the others fly their paths and broadcast'}"
+             f"); every variant flies the same "
              f"encounters as `none` (nominal). NMAC: separation below {j.nmac_m:g} m; loss of well clear: below "
              f"{j.well_clear_m:g} m. Weighted by the encounter model's importance weights; 95 % CIs: a paired "
              f"percentile bootstrap ({config.resamples} resamples) hulled with an exact interval on effective "

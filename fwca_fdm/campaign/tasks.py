@@ -12,8 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fwca_fdm.campaign.config import CampaignConfig
+from fwca_fdm.campaign.config import NOMINAL, CampaignConfig
 from fwca_fdm.campaign.encounters import sample_chunk, to_scenarios
+from fwca_fdm.law.equipage import equipped
 from fwca_fdm.law.registry import get_law
 from fwca_fdm.sim.batch import BatchResult, run_batch, stack_summaries
 from fwca_fdm.sim.outcome import Outcome
@@ -75,7 +76,9 @@ def run_task(task: ChunkTask) -> dict:
     parts = []
     for model in cfg.models:
         for vname in cfg.variants:
-            res = fly(scenarios, model, get_law(vname))
+            # path following is the same whoever is equipped: the nominal run is never wrapped
+            law = get_law(vname) if vname == NOMINAL else equipped(get_law(vname), cfg.encounter.equipage)
+            res = fly(scenarios, model, law)
             sep = res.min_separation_m
             parts.append({
                 "chunk": np.full(e, task.index, dtype=np.int64), "encounter": enc.index.astype(np.int64),

@@ -23,7 +23,7 @@ def cmd_campaign(args) -> int:
     from fwca_fdm.campaign.runner import run_campaign
 
     overrides = {"encounters": args.encounters, "seed": args.seed, "chunk": args.chunk, "models": args.model,
-                 "variants": args.variant}
+                 "variants": args.variant, "equipage": args.equipage}
     config = load_campaign(args.campaign, overrides)
     executor = make_executor(args.workers, args.scheduler)
     out = Path(args.out) if args.out else Path("out") / f"campaign_{config.name}"
@@ -54,6 +54,8 @@ def add_parsers(sub) -> None:
                         "FDM campaign over more workers, and change the results' random streams)")
     p.add_argument("--model", action="append", help="model to fly (repeatable; overrides the file)")
     p.add_argument("--variant", action="append", help="variant to fly besides none (repeatable; overrides the file)")
+    p.add_argument("--equipage", help="all (every UAV runs the law) or ownship (UAV 0 only; overrides "
+                                      "[encounter] equipage)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--workers", type=_integer, help="local worker processes (default: all cores)")
     g.add_argument("--scheduler", help="Dask: tcp://HOST:PORT of a scheduler, or local:K for a LocalCluster")
