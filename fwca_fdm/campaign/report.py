@@ -169,6 +169,51 @@ def _ci(ci) -> str:
     return "–" if ci is None else f"[{ci[0]:.4g}, {ci[1]:.4g}]"
 
 
+#: cases listed per model and variant: mitigated NMACs (closest first), then the closest other misses
+MAX_NMAC_CASES = 10
+CLOSEST_MISSES = 3
+
+
+def cases(columns: dict, model: str, variant: str) -> list:
+    """Row indices of ``columns`` to list for one model and variant: its NMACs, then its closest misses.
+
+    Failed runs are left out. NMACs first (up to :data:`MAX_NMAC_CASES`, smallest separation first),
+    then the :data:`CLOSEST_MISSES` smallest separations without an NMAC.
+    """
+    sel = np.flatnonzero((columns["model"] == model) & (columns["variant"] == variant)
+                         & (columns["outcome"] == Outcome.OK.value))
+    sel = sel[np.lexsort((columns["encounter"][sel], columns["min_separation_m"][sel]))]
+    nmac = columns["nmac"][sel].astype(bool)
+    return list(sel[nmac][:MAX_NMAC_CASES]) + list(sel[~nmac][:CLOSEST_MISSES])
+
+
+def _cases_section(out: Path, config: CampaignConfig, columns: dict) -> list:
+    lines = ["## Cases: mitigated NMACs and closest misses", "",
+             "Each command re-flies the encounter from this folder into a scenario file, a trajectory figure and "
+             "a Tacview replay (`fwca campaign DIR --replay ENCOUNTER`, docs/campaigns.md).", ""]
+    for model in config.models:
+        for v in config.variants:
+            if v == NOMINAL:
+                continue
+            rows = cases(columns, model, v)
+            n_nmac = int(((columns["model"] == model) & (columns["variant"] == v) & columns["nmac"]).sum())
+            lines += [f"**{model} / {v}**: {n_nmac} NMACs" + (f" (the {MAX_NMAC_CASES} closest listed)"
+                                                             if n_nmac > MAX_NMAC_CASES else ""), ""]
+            if not rows:
+                lines += ["No completed run.", ""]
+                continue
+            lines += ["| encounter | weight | approach angle (deg) | miss (m) | min separation (m) | NMAC | re-fly |",
+                      "|---|---|---|---|---|---|---|"]
+            for i in rows:
+                k = int(columns["encounter"][i])
+                lines.append(f"| {k} | {columns['weight'][i]:.4g} | {columns['approach_angle_deg'][i]:.1f} | "
+                             f"{columns['hmd_m'][i]:.2f} | {columns['min_separation_m'][i]:.3f} | "
+                             f"{'yes' if columns['nmac'][i] else 'no'} | "
+                             f"`fwca campaign {out} --replay {k} --model {model} --variant {v}` |")
+            lines.append("")
+    return lines
+
+
 def write_report(out: Path, config: CampaignConfig, columns: dict, summary: dict) -> Path:
     """Write ``report.md`` and its PNGs into ``out``."""
     out = Path(out)
@@ -211,6 +256,8 @@ def write_report(out: Path, config: CampaignConfig, columns: dict, summary: dict
     if "scatter" in figs:
         lines += ["Minimum separation of the same encounters in the two models:", "",
                   f"![FDM vs kinematic]({figs['scatter']})", ""]
+    if columns:
+        lines += _cases_section(out, config, columns)
     lines += ["## Failed runs", ""]
     if columns:
         bad = np.flatnonzero(columns["outcome"] != Outcome.OK.value)

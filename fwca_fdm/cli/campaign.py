@@ -17,7 +17,24 @@ def _integer(text: str) -> int:
     return value
 
 
+def cmd_replay(args) -> int:
+    from fwca_fdm.cli.replay import replay
+
+    res = replay(Path(args.campaign), args.replay, models=args.model, variants=args.variant,
+                 out=Path(args.out) if args.out else None, force=args.force)
+    if args.json:
+        print(json.dumps(res, sort_keys=True, allow_nan=False))
+        return 0
+    print(f"campaign {res['campaign']} encounter {res['encounter']} ({res['model']}, {res['variant']}, equipage "
+          f"{res['equipage']}): minimum separation {res['replay_min_separation_m']:.4f} m re-flown, "
+          f"{res['record_min_separation_m']:.4f} m in the shard")
+    print(f"  written: {res['out']}/ (scenario.toml, metrics.json, trajectory.png, replay.acmi)")
+    return 0
+
+
 def cmd_campaign(args) -> int:
+    if args.replay is not None:
+        return cmd_replay(args)
     from fwca_fdm.campaign.config import load_campaign
     from fwca_fdm.campaign.executors import make_executor
     from fwca_fdm.campaign.runner import run_campaign
@@ -61,7 +78,11 @@ def add_parsers(sub) -> None:
     g.add_argument("--scheduler", help="Dask: tcp://HOST:PORT of a scheduler, or local:K for a LocalCluster")
     p.add_argument("--until-rel-ci", type=float, metavar="X",
                    help="stop once every variant's RR CI half-width / RR <= X (0.001..1), or at the cap")
-    p.add_argument("--out", help="campaign folder (default out/campaign_<name>)")
+    p.add_argument("--replay", type=_integer, metavar="ENCOUNTER",
+                   help="CAMPAIGN is a campaign folder: re-fly this encounter (with one --model and one --variant, "
+                        "default the first of the campaign) into --out: scenario.toml, trajectory.png, replay.acmi")
+    p.add_argument("--out", help="campaign folder (default out/campaign_<name>); with --replay the replay's folder "
+                                 "(default out/replay_<name>_<encounter>_<model>_<variant>)")
     p.add_argument("--force", action="store_true",
                    help="replace a different campaign's results in --out, or use a non-empty folder")
     p.add_argument("--json", action="store_true", help="print exactly one JSON object (the summary)")

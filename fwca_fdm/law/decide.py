@@ -22,8 +22,8 @@ from fwca_fdm.law.geometry import (
     wrap_pi,
 )
 from fwca_fdm.law.interface import Decision
-from fwca_fdm.law.params import LawParams
-from fwca_fdm.law.rules import BufferCommand, HeadingShare, MultiRule, TieRule, TurnRule
+from fwca_fdm.law.params import LawParams, speed_aware_radii, speed_scale
+from fwca_fdm.law.rules import BufferCommand, ConflictRadius, HeadingShare, MultiRule, RcSpeed, TieRule, TurnRule
 
 if TYPE_CHECKING:  # annotations only: variants.py imports this module
     from fwca_fdm.law.variants import Variant
@@ -150,7 +150,29 @@ def combine_demands(u_rps, rho, active, variant: Variant) -> np.ndarray:
                     np.where(balance < 0, -np.where(np.isfinite(u_minus), u_minus, 0.0), 0.0))
 
 
-def update_buffer(conflict, distance_m, valid, latch, params: LawParams) -> np.ndarray:
+def pair_radii(own_vel_mps, nb_vel_mps, params: LawParams, variant: Variant):
+    """R_c^i and R_c^o a variant uses for each pair, m: scalars, or per pair for ``RcSpeed.BROADCAST``.
+
+    Parameters
+    ----------
+    own_vel_mps : ndarray, m/s, shape (..., n, 2) (or per pair, (..., P, 2))
+    nb_vel_mps : ndarray, m/s, shape (..., n, n, 2) (or (..., P, 2) with ``per_pair``)
+
+    Returns
+    -------
+    r_in_m, r_out_m : float or ndarray, m, shape (..., n, n)
+    """
+    if variant.rc_speed is RcSpeed.NOMINAL:
+        return params.r_conflict_in_m, params.r_conflict_out_m
+    own = np.linalg.norm(np.asarray(own_vel_mps, dtype=float), axis=-1)
+    nb = np.linalg.norm(np.asarray(nb_vel_mps, dtype=float), axis=-1)
+    if nb.ndim == own.ndim + 1:  # dense pair arrays: own speed of row i
+        own = own[..., :, None]
+    scale = speed_scale(own, nb, params, closing=variant.conflict_radius is not ConflictRadius.SCENARIO)
+    return speed_aware_radii(scale, params)
+
+
+def update_buffer(conflict, distance_m, valid, latch, params: LawParams, r_in_m=None, r_out_m=None) -> np.ndarray:
     """Conflict buffer (section IV-B): enter at R_c^i, leave beyond R_c^o.
 
     A conflicting neighbour becomes a threat inside R_c^i (inside R_c^o when
@@ -158,13 +180,18 @@ def update_buffer(conflict, distance_m, valid, latch, params: LawParams) -> np.n
     counts too); a threat stays one until it is beyond R_c^o. The UAV is in
     danger mode while it has a threat.
 
+    ``r_in_m`` / ``r_out_m`` (m, scalars or per pair, shape (..., n, n)) replace the parameters'
+    radii (:func:`pair_radii`).
+
     Returns
     -------
     latch : ndarray of bool, shape (..., n, n)
     """
+    r_in = params.r_conflict_in_m if r_in_m is None else r_in_m
+    r_out = params.r_conflict_out_m if r_out_m is None else r_out_m
     danger = latch.any(axis=-1, keepdims=True)
-    entry = np.where(danger, params.r_conflict_out_m, params.r_conflict_in_m)
-    return (latch | (conflict & (distance_m <= entry))) & (distance_m <= params.r_conflict_out_m) & valid
+    entry = np.where(danger, r_out, r_in)
+    return (latch | (conflict & (distance_m <= entry))) & (distance_m <= r_out) & valid
 
 
 
@@ -244,7 +271,8 @@ def decide(own_pos_m, own_vel_mps, own_psi_rad, nb_pos_m, nb_vel_mps, nb_valid,
         zeros = np.zeros(raw.shape, dtype=bool)
         return Decision(np.clip(raw, -params.omega_max_rps, params.omega_max_rps), raw, zeros,
                         np.zeros(raw.shape, dtype=int), conflict, state)
-    latch = update_buffer(conflict, dist, valid, state.latch, params)
+    r_in, r_out = pair_radii(own_vel_mps, nb_vel_mps, params, variant)
+    latch = update_buffer(conflict, dist, valid, state.latch, params, r_in, r_out)
     danger = latch.any(axis=-1)
     active = latch & conflict
     n_active = active.sum(axis=-1)

@@ -4,6 +4,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+import numpy as np
+
 from fwca_fdm.errors import InputError
 
 
@@ -67,6 +69,54 @@ class LawParams:
     def turn_radius_m(self) -> float:
         """Minimum turn radius v / omega_max, m."""
         return self.speed_mps / self.omega_max_rps
+
+
+#: speed-aware radii (``RcSpeed.BROADCAST``): the broadcast speeds scale the speed-dependent part of
+#: R_c^i by at most this factor over the nominal speed (and never below 1), so the flown parameters
+#: can carry the largest radius the law may use (the chunk's skip range, R_d)
+RC_SPEED_SCALE_MAX = 1.5
+
+
+def speed_scale(own_speed_mps, nb_speed_mps, params: LawParams, *, closing: bool):
+    """Factor of the broadcast speeds over the nominal one, per pair, clipped to [1, RC_SPEED_SCALE_MAX].
+
+    Parameters
+    ----------
+    own_speed_mps : ndarray, m/s, shape (..., n, 1) or broadcastable to the pairs
+        |v_i| of each UAV.
+    nb_speed_mps : ndarray, m/s, shape (..., n, n)
+        |v_j| as broadcast to i.
+    params : LawParams
+        Its ``speed_mps`` is the nominal v.
+    closing : bool
+        True for the radii of eq. (25) (both aircraft close: ``(|v_i| + |v_j|) / (2 v)``); False for
+        eq. (21) (own speed only: ``|v_i| / v``).
+
+    Returns
+    -------
+    ndarray, shape of the pairs
+    """
+    own = np.asarray(own_speed_mps, dtype=float)
+    nb = np.asarray(nb_speed_mps, dtype=float)
+    raw = (own + nb) / (2.0 * params.speed_mps) if closing else np.broadcast_to(own / params.speed_mps, nb.shape)
+    return np.clip(raw, 1.0, RC_SPEED_SCALE_MAX)
+
+
+def speed_aware_radii(scale, params: LawParams):
+    """Per-pair R_c^i and R_c^o, m, from :func:`speed_scale` and the flown parameters.
+
+    The flown parameters of a speed-aware variant carry the radius at the ceiling
+    (``r_conflict_in_m = 2 R_s + (R_nom - 2 R_s) RC_SPEED_SCALE_MAX``, see
+    :meth:`fwca_fdm.law.variants.Variant.effective_params`), so the pair's radius is
+    ``2 R_s + (r_conflict_in_m - 2 R_s) scale / RC_SPEED_SCALE_MAX`` with the buffer width on top.
+
+    Returns
+    -------
+    r_in_m, r_out_m : ndarray, m, shape of ``scale``
+    """
+    two_rs = 2.0 * params.r_safe_m
+    r_in = two_rs + (params.r_conflict_in_m - two_rs) * np.asarray(scale, dtype=float) / RC_SPEED_SCALE_MAX
+    return r_in, r_in + (params.r_conflict_out_m - params.r_conflict_in_m)
 
 
 def r_conflict_bound_m(params: LawParams) -> float:

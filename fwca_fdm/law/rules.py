@@ -32,6 +32,13 @@ class ConflictRadius(Enum):
     CLOSING_LAG = "closing_lag"  # eq. (25) with the aircraft's heading-rate lag added to tau
 
 
+class RcSpeed(Enum):
+    """Which speeds size R_c^i / R_c^o (eqs. 21, 25)."""
+
+    NOMINAL = "nominal"      # the parameters' speed_mps for every UAV (as printed: a common v)
+    BROADCAST = "broadcast"  # per pair, the speeds the UAVs broadcast (|v_i| of eq. 21, |v_i| + |v_j| of eq. 25)
+
+
 class HeadingShare(Enum):
     """Heading change each UAV is asked for, eq. (20)."""
 

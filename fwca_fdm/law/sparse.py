@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fwca_fdm.law.decide import emergency_demand, mode_command
+from fwca_fdm.law.decide import emergency_demand, mode_command, pair_radii
 from fwca_fdm.law.geometry import cpa_time, non_conflicting
 from fwca_fdm.law.params import LawParams
 from fwca_fdm.law.variants import MultiRule, Variant
@@ -194,8 +194,9 @@ def decide_sparse(own_pos_m, own_vel_mps, own_psi_rad, pair_i, pair_j, nb_pos_m,
     at = np.minimum(np.searchsorted(lk, keys), max(len(lk) - 1, 0))
     was_latched = (lk[at] == keys) if len(lk) else np.zeros(len(keys), dtype=bool)
     danger_prev = state.danger()
-    entry = np.where(danger_prev[pi_], params.r_conflict_out_m, params.r_conflict_in_m)
-    latch = (was_latched | (conflict & (dist <= entry))) & (dist <= params.r_conflict_out_m) & valid
+    r_in, r_out = pair_radii(np.asarray(own_vel_mps)[pi_], nb_vel_mps, params, variant)
+    entry = np.where(danger_prev[pi_], r_out, r_in)
+    latch = (was_latched | (conflict & (dist <= entry))) & (dist <= r_out) & valid
     danger = np.bincount(pi_[latch], minlength=n) > 0
     active = latch & conflict
     n_active = np.bincount(pi_[active], minlength=n)

@@ -14,6 +14,7 @@ from fwca_fdm.errors import InputError
 from fwca_fdm.law.decide import LawState, decide
 from fwca_fdm.law.interface import Decision
 from fwca_fdm.law.params import (
+    RC_SPEED_SCALE_MAX,
     LawParams,
     r_conflict_closing_bound_m,
     r_conflict_closing_lag_bound_m,
@@ -23,6 +24,7 @@ from fwca_fdm.law.rules import (  # noqa: F401 (re-exported)
     ConflictRadius,
     HeadingShare,
     MultiRule,
+    RcSpeed,
     TieRule,
     TurnRule,
 )
@@ -52,6 +54,7 @@ class Variant:
     tie: TieRule = TieRule.PRINTED
     tie_tolerance_rad: float = math.radians(1.0)
     conflict_radius: ConflictRadius = ConflictRadius.SCENARIO
+    rc_speed: RcSpeed = RcSpeed.NOMINAL
     buffer_command: BufferCommand = BufferCommand.STRAIGHT
     multi: MultiRule = MultiRule.MIN
     horizon_s: float | None = None
@@ -86,7 +89,11 @@ class Variant:
 
         ``miss_margin_m`` raises the law's R_s by half the margin (Theorem 1
         then steers to a miss of 2 R_s + margin); ``conflict_radius`` resizes
-        R_c^i / R_c^o. Judging never uses these (see
+        R_c^i / R_c^o. With ``RcSpeed.BROADCAST`` the returned radii are the
+        largest the law may use (the speed-dependent part ``R_c^i - 2 R_s``
+        times ``RC_SPEED_SCALE_MAX``, buffer width kept; R_d at least R_c^o):
+        each pair's radius is then scaled down from it by its broadcast speeds
+        (:func:`fwca_fdm.law.decide.pair_radii`). Judging never uses these (see
         :class:`fwca_fdm.scenario.judge.Judge`).
 
         Parameters
@@ -104,6 +111,17 @@ class Variant:
         """
         if self.miss_margin_m > 0.0:
             params = replace(params, r_safe_m=params.r_safe_m + 0.5 * self.miss_margin_m)
+        params = self._sized(params, heading_lag_s)
+        if self.rc_speed is RcSpeed.NOMINAL:
+            return params
+        width = params.r_conflict_out_m - params.r_conflict_in_m
+        two_rs = 2.0 * params.r_safe_m
+        r_in = two_rs + (params.r_conflict_in_m - two_rs) * RC_SPEED_SCALE_MAX
+        return replace(params, r_conflict_in_m=r_in, r_conflict_out_m=r_in + width,
+                       r_detect_m=max(params.r_detect_m, r_in + width))
+
+    def _sized(self, params: LawParams, heading_lag_s: float | None) -> LawParams:
+        """R_c^i / R_c^o of ``conflict_radius`` for the nominal speed (see :meth:`effective_params`)."""
         if self.conflict_radius is ConflictRadius.SCENARIO:
             return params
         if self.conflict_radius is ConflictRadius.CLOSING:
@@ -169,6 +187,14 @@ VARIANTS: dict[str, Variant] = {
         replace(_PAPER, name="combined_rc_lag", turn=TurnRule.GEOMETRIC, tie=TieRule.SNAP,
                 conflict_radius=ConflictRadius.CLOSING_LAG, multi=MultiRule.MAX,
                 summary="combined with rc_lag in place of rc_closing",
+                departs_from="eqs. (21)/(22)/(25)/(26)"),
+        replace(_PAPER, name="speed_aware", conflict_radius=ConflictRadius.CLOSING, rc_speed=RcSpeed.BROADCAST,
+                summary="(j) R_c^i of eq. (25) from the broadcast speeds: (pi/4)/omega_max (|v_i| + |v_j|) + 2 R_s "
+                        "per pair",
+                departs_from="eqs. (21)/(25): a common nominal v"),
+        replace(_PAPER, name="combined_speed_lag", turn=TurnRule.GEOMETRIC, tie=TieRule.SNAP,
+                conflict_radius=ConflictRadius.CLOSING_LAG, rc_speed=RcSpeed.BROADCAST, multi=MultiRule.MAX,
+                summary="combined_rc_lag + speed_aware: R_c^i = (tau_turn + tau_lag) (|v_i| + |v_j|) + 2 R_s per pair",
                 departs_from="eqs. (21)/(22)/(25)/(26)"),
         replace(_PAPER, name="combined_margin", turn=TurnRule.GEOMETRIC, tie=TieRule.SNAP,
                 conflict_radius=ConflictRadius.CLOSING, multi=MultiRule.MAX, miss_margin_m=MISS_MARGIN_M,

@@ -4,24 +4,27 @@ from __future__ import annotations
 import json
 
 
-def _value(v) -> str:
+def _value(v, exact: bool = False) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, int):
         return str(v)
     if isinstance(v, float):
-        return repr(round(v, 6))
+        return repr(float(v)) if exact else repr(round(v, 6))
     if isinstance(v, str):
         return json.dumps(v)
     if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
+        return "[" + ", ".join(_value(x, exact) for x in v) + "]"
     if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {_value(x)}" for k, x in v.items()) + " }"
+        return "{ " + ", ".join(f"{k} = {_value(x, exact)}" for k, x in v.items()) + " }"
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
-def dumps(data: dict) -> str:
-    """Serialise ``data``: scalars first, then tables, then arrays of tables."""
+def dumps(data: dict, *, exact: bool = False) -> str:
+    """Serialise ``data``: scalars first, then tables, then arrays of tables.
+
+    Floats are rounded to 6 decimals unless ``exact`` (shortest repr that reads back bit for bit).
+    """
     lines = []
     tables, arrays = [], []
     for k, v in data.items():
@@ -30,10 +33,10 @@ def dumps(data: dict) -> str:
         elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
             arrays.append((k, v))
         else:
-            lines.append(f"{k} = {_value(v)}")
+            lines.append(f"{k} = {_value(v, exact)}")
     for k, v in tables:
-        lines += ["", f"[{k}]"] + [f"{kk} = {_value(vv)}" for kk, vv in v.items()]
+        lines += ["", f"[{k}]"] + [f"{kk} = {_value(vv, exact)}" for kk, vv in v.items()]
     for k, items in arrays:
         for item in items:
-            lines += ["", f"[[{k}]]"] + [f"{kk} = {_value(vv)}" for kk, vv in item.items()]
+            lines += ["", f"[[{k}]]"] + [f"{kk} = {_value(vv, exact)}" for kk, vv in item.items()]
     return "\n".join(lines) + "\n"
