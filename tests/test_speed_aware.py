@@ -71,3 +71,16 @@ def test_chunk_equals_reference_for_speed_aware():
     fast = run_batch(scenarios, "kinematic", law)
     assert np.allclose(fast.min_separation_m, ref.min_separation_m, rtol=0, atol=1e-9)
     assert np.allclose(fast.danger_time_s, ref.danger_time_s, rtol=0, atol=1e-9)
+
+
+def test_stacks_differ_in_their_one_place():
+    from dataclasses import fields
+
+    def diff(a, b):
+        return {f.name for f in fields(a) if f.name not in ("name", "summary", "departs_from")
+                and getattr(a, f.name) != getattr(b, f.name)}
+
+    assert diff(get_variant("speed_aware"), get_variant("rc_closing")) == {"rc_speed"}
+    assert diff(get_variant("combined_speed_lag"), get_variant("combined_rc_lag")) == {"rc_speed"}
+    assert diff(get_variant("combined_speed_lag_margin"), get_variant("combined_speed_lag")) == {"miss_margin_m"}
+    assert get_variant("combined_speed_lag_margin").miss_margin_m == get_variant("margin").miss_margin_m
