@@ -19,15 +19,15 @@ interval holding both) of
   mitigated runs of an encounter together), seeded from the campaign seed:
   right for many events, but it collapses to [0, 0] when no mitigated NMAC
   was seen, and undercovers for a handful;
-* an exact interval on effective counts (:func:`exact_intervals`): for RR a
+* an exact interval on effective counts (:func:`exact_intervals`). For RR: a
   Clopper-Pearson interval on the weighted share of mitigated NMACs among the
-  encounters with an NMAC in either run (Kish effective sample size, as
-  Korn & Graubard do for weighted proportions), divided by the share with a
-  nominal NMAC; for P(NMAC) a Garwood (exact Poisson) interval on the
-  effective number of NMACs ``(sum w m)^2 / sum w^2 m``, scaled by the mean
-  event weight ``sum w^2 m / sum w m`` (with no NMAC, the nominal NMACs'
-  mean weight stands in). With zero events it gives the positive upper bound
-  ``1 - 0.025^(1/n_eff)`` (about 3.7 / n_eff) instead of 0.
+  encounters with an NMAC in either run, counted in units of the mitigated
+  events' mean weight, divided by the share with a nominal NMAC (keeps the
+  pairing), widened to hold Fay & Feuer's gamma interval on the ratio with its
+  paired (delta-method) variance and one more event of the largest weight at
+  stake (keeps heavy events). For P(NMAC): Fay & Feuer's gamma interval of the
+  weighted sum ``sum w m`` (variance ``sum w^2 m``), over ``sum w``. With zero
+  events both give a positive upper bound (about 3.7 / n_eff) instead of 0.
 
 The hull keeps the coverage of the better of the two in each regime (tested by
 simulation against known truth, ``docs/campaigns.md``). Encounters where the
@@ -170,8 +170,13 @@ def exact_intervals(w, m, m_nom) -> dict:
         lo, hi = clopper_pearson(x, np.where(n_eff > 0, n_eff, 1.0))
         ok = (q_b > 0) & (n_eff > 0)
         bb = np.where(ok, b, 1.0)
-        rr = np.stack([np.where(ok, np.minimum(lo / np.where(ok, q_b, 1.0), a_lo / bb), np.nan),
-                       np.where(ok, np.maximum(hi / np.where(ok, q_b, 1.0), a_hi / bb), np.nan)], axis=-1)
+        # Fay-Feuer on the ratio itself: mean A / B, the paired (delta-method) variance
+        # sum (w (m - RR m_nom))^2 / B^2, one more event of weight w_M / B for the upper bound
+        r_hat = a / bb
+        v_ratio = (np.square(w * (m - r_hat[..., None] * m_nom))).sum(axis=-1) / (bb * bb)
+        f_lo, f_hi = fay_feuer(r_hat, v_ratio, w_max / bb)
+        rr = np.stack([np.where(ok, np.minimum(lo / np.where(ok, q_b, 1.0), f_lo), np.nan),
+                       np.where(ok, np.maximum(hi / np.where(ok, q_b, 1.0), f_hi), np.nan)], axis=-1)
     return {"risk_ratio": rr, "p_nmac": p}
 
 
