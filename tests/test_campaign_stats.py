@@ -165,3 +165,25 @@ def test_campaign_summary_and_report_carry_counts_and_checks(tmp_path):
     assert any(w["check"] == Check.RISK_RATIO_CI.value for w in r["warnings"])  # 40 encounters: too few
     report = (tmp_path / "o" / "report.md").read_text()
     assert "## Checks" in report and "kinematic / combined: `risk_ratio_ci`" in report
+
+
+def test_until_rel_ci_stops_for_a_zero_event_variant(tmp_path):
+    """A variant without mitigated NMACs stops once its upper bound <= target x none's RR (= 1)."""
+    from dataclasses import replace
+
+    from fwca_fdm.campaign.config import parse_campaign
+    from fwca_fdm.campaign.executors import PoolExecutor
+    from fwca_fdm.campaign.runner import run_campaign
+
+    cfg = parse_campaign({"name": "zero", "encounters": 480, "seed": 3, "chunk": 40, "duration_s": 20.0,
+                          "variants": ["vo"], "stats": {"resamples": 200},
+                          "encounter": {"t_cpa_min_s": 8.0, "t_cpa_max_s": 12.0, "min_start_separation_m": 210.0}})
+    target = 0.15
+    s = run_campaign(cfg, tmp_path / "a", executor=PoolExecutor(1), until_rel_ci=target, progress=False,
+                     write_report=False)
+    r = s["results"]["kinematic"]["vo"]
+    assert s["complete"] and s["encounters"] < 480
+    assert r["risk_ratio"] == 0.0 and 0.0 < r["risk_ratio_ci95"][1] <= target
+    fewer = run_campaign(replace(cfg, encounters=s["encounters"] - cfg.chunk), tmp_path / "b",
+                         executor=PoolExecutor(1), progress=False, write_report=False)
+    assert fewer["results"]["kinematic"]["vo"]["risk_ratio_ci95"][1] > target
