@@ -155,12 +155,17 @@ def pair_radii(own_vel_mps, nb_vel_mps, params: LawParams, variant: Variant):
 
     Parameters
     ----------
-    own_vel_mps : ndarray, m/s, shape (..., n, 2) (or per pair, (..., P, 2))
-    nb_vel_mps : ndarray, m/s, shape (..., n, n, 2) (or (..., P, 2) with ``per_pair``)
+    own_vel_mps : ndarray, m/s, shape (..., n, 2), or (P, 2) per pair (the pair-list law)
+        True velocity of each UAV (of pair i's own UAV).
+    nb_vel_mps : ndarray, m/s, shape (..., n, n, 2), or (P, 2)
+        Neighbour velocities as received.
+    params : LawParams
+        As flown (:meth:`~fwca_fdm.law.variants.Variant.effective_params`).
+    variant : Variant
 
     Returns
     -------
-    r_in_m, r_out_m : float or ndarray, m, shape (..., n, n)
+    r_in_m, r_out_m : float or ndarray, m, shape (..., n, n) or (P,)
     """
     if variant.rc_speed is RcSpeed.NOMINAL:
         return params.r_conflict_in_m, params.r_conflict_out_m
