@@ -77,7 +77,8 @@ def add_parsers(sub) -> None:
     g.add_argument("--workers", type=_integer, help="local worker processes (default: all cores)")
     g.add_argument("--scheduler", help="Dask: tcp://HOST:PORT of a scheduler, or local:K for a LocalCluster")
     p.add_argument("--until-rel-ci", type=float, metavar="X",
-                   help="stop once every variant's RR CI half-width / RR <= X (0.001..1), or at the cap")
+                   help="stop once every variant's RR CI half-width / RR <= X (0.001..1), or at the cap; a variant "
+                        "with RR = 0 once its upper bound <= X times the smallest positive RR of the others (none = 1)")
     p.add_argument("--replay", type=_integer, metavar="ENCOUNTER",
                    help="CAMPAIGN is a campaign folder: re-fly this encounter (with one --model and one --variant, "
                         "default the first of the campaign) into --out: scenario.toml, trajectory.png, replay.acmi")
