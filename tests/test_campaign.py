@@ -231,7 +231,10 @@ def test_law_that_never_turns_has_rr_one(tmp_path):
     twin = {k: np.concatenate([v, v[nom]]) for k, v in cols.items()}
     twin["variant"][len(cols["variant"]):] = "still"
     res = summarise(twin, ["kinematic"], ["none", "still"], resamples=200, seed=1)["kinematic"]["still"]
-    assert res["risk_ratio"] == 1.0 and res["risk_ratio_ci95"] == [1.0, 1.0] and res["induced_ratio"] == 0.0
+    assert res["risk_ratio"] == 1.0 and res["induced_ratio"] == 0.0
+    # a law is not the nominal run: its interval holds 1 and says how far from it the counts allow
+    lo, hi = res["risk_ratio_ci95"]
+    assert lo < 1.0 < hi and res["risk_ratio_ci95_bootstrap"] == [1.0, 1.0]
 
 
 def test_ratio_statistics_against_hand_values():

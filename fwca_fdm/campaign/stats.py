@@ -32,8 +32,9 @@ interval holding both) of
 The hull keeps the coverage of the better of the two in each regime (tested by
 simulation against known truth, ``docs/campaigns.md``). Encounters where the
 variant's run or its nominal twin failed are left out of that variant's
-figures and counted in ``n_failed``. ``none`` (and any variant whose records
-equal the nominal ones on every encounter) has RR = 1 and CI [1, 1] exactly.
+figures and counted in ``n_failed``. ``none`` has RR = 1 and CI [1, 1] by
+definition; another variant whose records equal the nominal ones has RR = 1
+with the interval its counts allow.
 """
 from __future__ import annotations
 
@@ -124,8 +125,10 @@ def fay_feuer(y, v, w_max):
     """
     y, v, w_max = np.broadcast_arrays(*(np.asarray(q, dtype=float) for q in (y, v, w_max)))
     with np.errstate(invalid="ignore", divide="ignore"):
-        lo = np.where(y > 0, gamma_dist.ppf(_ALPHA / 2, y * y / np.where(v > 0, v, 1.0)) * v / np.where(y > 0, y, 1.0),
-                      0.0)
+        # no spread (v = 0, e.g. every mitigated outcome equals the nominal one): the lower bound is y
+        lo = np.where((y > 0) & (v > 0),
+                      gamma_dist.ppf(_ALPHA / 2, y * y / np.where(v > 0, v, 1.0)) * v / np.where(y > 0, y, 1.0),
+                      np.where(y > 0, y, 0.0))
         yu, vu = y + w_max, v + w_max * w_max
         hi = np.where(yu > 0, gamma_dist.ppf(1 - _ALPHA / 2, yu * yu / np.where(vu > 0, vu, 1.0)) * vu
                       / np.where(yu > 0, yu, 1.0), 0.0)
@@ -248,7 +251,7 @@ def _hull(a, b) -> list | None:
     return [float(min(x[0] for x in parts)), float(max(x[1] for x in parts))]
 
 
-def variant_stats(w, m, m_nom, lowc, lowc_nom, *, resamples: int, seed: int) -> dict:
+def variant_stats(w, m, m_nom, lowc, lowc_nom, *, resamples: int, seed: int, nominal: bool = False) -> dict:
     """Figures of one variant against its nominal twin on the same (unfailed) encounters.
 
     Parameters
@@ -258,6 +261,8 @@ def variant_stats(w, m, m_nom, lowc, lowc_nom, *, resamples: int, seed: int) -> 
     m, m_nom, lowc, lowc_nom : ndarray of 0/1, shape (E,)
     resamples : int
     seed : int
+    nominal : bool
+        The figures of ``none`` itself: RR = 1 with CI [1, 1] by definition.
 
     Returns
     -------
@@ -286,7 +291,7 @@ def variant_stats(w, m, m_nom, lowc, lowc_nom, *, resamples: int, seed: int) -> 
     res["lowc_ratio"] = _f(_ratio((w * lowc).sum(), (w * lowc_nom).sum()))
     res["p_nmac_sd"] = _f(_sd_mean(w, m))
     same = bool(np.array_equal(m, m_nom))
-    res["risk_ratio_sd"] = 0.0 if same and res["risk_ratio"] is not None else _f(_sd_ratio(w, m, m_nom))
+    res["risk_ratio_sd"] = _f(_sd_ratio(w, m, m_nom))
     if n < 2:
         return res
 
@@ -313,8 +318,9 @@ def variant_stats(w, m, m_nom, lowc, lowc_nom, *, resamples: int, seed: int) -> 
         res["risk_ratio_sd_bootstrap"] = _f(sd[1])
         if math.isfinite(lo[1]) and math.isfinite(hi[1]):
             res["risk_ratio_ci95_bootstrap"] = [float(lo[1]), float(hi[1])]
-        # a variant flying exactly the nominal records has RR = 1 by construction, not by estimate
-        res["risk_ratio_ci95"] = ([1.0, 1.0] if same else
+        # the nominal run has RR = 1 by definition; any other law only by estimate, even with
+        # records equal to the nominal ones (then the interval says how far from 1 it may be)
+        res["risk_ratio_ci95"] = ([1.0, 1.0] if nominal else
                                   _hull(res["risk_ratio_ci95_bootstrap"], [float(v) for v in exact["risk_ratio"]]))
     return res
 
@@ -361,7 +367,7 @@ def summarise(columns: dict, models, variants, *, resamples: int, seed: int, nma
             cur = pe["variants"][v]
             ok = ~cur["failed"] & ~nom["failed"]
             figs = variant_stats(pe["weight"][ok], cur["nmac"][ok], nom["nmac"][ok], cur["lowc"][ok],
-                                 nom["lowc"][ok], resamples=resamples, seed=seed + 7919 * k)
+                                 nom["lowc"][ok], resamples=resamples, seed=seed + 7919 * k, nominal=v == NOMINAL)
             figs["n_failed"] = int((~ok).sum())
             figs["warnings"] = checks(figs, pe["hmd"][ok], nmac_m)
             out[model][v] = figs
