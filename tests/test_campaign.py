@@ -231,7 +231,10 @@ def test_law_that_never_turns_has_rr_one(tmp_path):
     twin = {k: np.concatenate([v, v[nom]]) for k, v in cols.items()}
     twin["variant"][len(cols["variant"]):] = "still"
     res = summarise(twin, ["kinematic"], ["none", "still"], resamples=200, seed=1)["kinematic"]["still"]
-    assert res["risk_ratio"] == 1.0 and res["risk_ratio_ci95"] == [1.0, 1.0] and res["induced_ratio"] == 0.0
+    assert res["risk_ratio"] == 1.0 and res["induced_ratio"] == 0.0
+    # a law is not the nominal run: its interval holds 1 and says how far from it the counts allow
+    lo, hi = res["risk_ratio_ci95"]
+    assert lo < 1.0 < hi and res["risk_ratio_ci95_bootstrap"] == [1.0, 1.0]
 
 
 def test_ratio_statistics_against_hand_values():
@@ -415,7 +418,9 @@ def test_cli_writes_summary_report_and_json(tmp_path, capsys):
     assert set(printed["results"]["kinematic"]) == {"none", "combined"}
     assert set(printed["results"]["kinematic"]["combined"]) == {
         "n", "n_failed", "p_nmac", "p_nmac_ci95", "risk_ratio", "risk_ratio_ci95", "induced_ratio", "p_lowc",
-        "lowc_ratio"}
+        "lowc_ratio", "nmac_count", "nmac_count_nominal", "nmac_weighted", "nmac_weighted_nominal", "p_nmac_sd",
+        "p_nmac_sd_bootstrap", "p_nmac_ci95_bootstrap", "risk_ratio_sd", "risk_ratio_sd_bootstrap",
+        "risk_ratio_ci95_bootstrap", "warnings"}
     for png in ("rr.png", "min_separation_cdf.png", "rr_by_angle.png"):
         assert (out / png).stat().st_size > 1000
     assert "combined" in (out / "report.md").read_text()

@@ -58,7 +58,7 @@ def _rr_plot(summary: dict, config: CampaignConfig, path: Path) -> str:
     ax.axhline(1.0, color="grey", lw=0.8, ls=":")
     ax.set_xticks(range(len(variants)), variants, rotation=30, ha="right")
     ax.set_ylabel("risk ratio P(NMAC|law) / P(NMAC|none)")
-    ax.set_title(f"{config.name}: risk ratio with 95 % paired-bootstrap CI")
+    ax.set_title(f"{config.name}: risk ratio with 95 % CI")
     ax.legend()
     fig.tight_layout()
     return _save(fig, path)
@@ -169,6 +169,51 @@ def _ci(ci) -> str:
     return "–" if ci is None else f"[{ci[0]:.4g}, {ci[1]:.4g}]"
 
 
+#: cases listed per model and variant: mitigated NMACs (closest first), then the closest other misses
+MAX_NMAC_CASES = 10
+CLOSEST_MISSES = 3
+
+
+def cases(columns: dict, model: str, variant: str) -> list:
+    """Row indices of ``columns`` to list for one model and variant: its NMACs, then its closest misses.
+
+    Failed runs are left out. NMACs first (up to :data:`MAX_NMAC_CASES`, smallest separation first),
+    then the :data:`CLOSEST_MISSES` smallest separations without an NMAC.
+    """
+    sel = np.flatnonzero((columns["model"] == model) & (columns["variant"] == variant)
+                         & (columns["outcome"] == Outcome.OK.value))
+    sel = sel[np.lexsort((columns["encounter"][sel], columns["min_separation_m"][sel]))]
+    nmac = columns["nmac"][sel].astype(bool)
+    return list(sel[nmac][:MAX_NMAC_CASES]) + list(sel[~nmac][:CLOSEST_MISSES])
+
+
+def _cases_section(out: Path, config: CampaignConfig, columns: dict) -> list:
+    lines = ["## Cases: mitigated NMACs and closest misses", "",
+             "Each command re-flies the encounter from this folder into a scenario file, a trajectory figure and "
+             "a Tacview replay (`fwca campaign DIR --replay ENCOUNTER`, docs/campaigns.md).", ""]
+    for model in config.models:
+        for v in config.variants:
+            if v == NOMINAL:
+                continue
+            rows = cases(columns, model, v)
+            n_nmac = int(((columns["model"] == model) & (columns["variant"] == v) & columns["nmac"]).sum())
+            lines += [f"**{model} / {v}**: {n_nmac} NMACs" + (f" (the {MAX_NMAC_CASES} closest listed)"
+                                                             if n_nmac > MAX_NMAC_CASES else ""), ""]
+            if not rows:
+                lines += ["No completed run.", ""]
+                continue
+            lines += ["| encounter | weight | approach angle (deg) | miss (m) | min separation (m) | NMAC | re-fly |",
+                      "|---|---|---|---|---|---|---|"]
+            for i in rows:
+                k = int(columns["encounter"][i])
+                lines.append(f"| {k} | {columns['weight'][i]:.4g} | {columns['approach_angle_deg'][i]:.1f} | "
+                             f"{columns['hmd_m'][i]:.2f} | {columns['min_separation_m'][i]:.3f} | "
+                             f"{'yes' if columns['nmac'][i] else 'no'} | "
+                             f"`fwca campaign {out} --replay {k} --model {model} --variant {v}` |")
+            lines.append("")
+    return lines
+
+
 def write_report(out: Path, config: CampaignConfig, columns: dict, summary: dict) -> Path:
     """Write ``report.md`` and its PNGs into ``out``."""
     out = Path(out)
@@ -181,19 +226,29 @@ def write_report(out: Path, config: CampaignConfig, columns: dict, summary: dict
             figs["scatter"] = scatter
     j = config.judge
     intro = (f"{summary['encounters']} encounters of {config.encounter.n_uav} UAVs, seed {config.seed}, "
-             f"{config.duration_s:g} s each; models {', '.join(config.models)}; every variant flies the same "
+             f"{config.duration_s:g} s each; models {', '.join(config.models)}; equipage "
+             f"`{config.encounter.equipage.value}` ("
+             f"{'every UAV runs the law' if config.encounter.equipage.value == 'all' else 'only UAV 0 runs the law; the others fly their paths and broadcast'}"
+             f"); every variant flies the same "
              f"encounters as `none` (nominal). NMAC: separation below {j.nmac_m:g} m; loss of well clear: below "
-             f"{j.well_clear_m:g} m. Weighted by the encounter model's importance weights; 95 % CIs from a paired "
-             f"percentile bootstrap ({config.resamples} resamples). Complete: {summary['complete']}.")
-    header = ("| model | variant | n | failed | P(NMAC) | 95 % CI | risk ratio | 95 % CI | induced | P(LoWC) | "
-              "LoWC ratio |")
+             f"{j.well_clear_m:g} m. Weighted by the encounter model's importance weights; 95 % CIs: a paired "
+             f"percentile bootstrap ({config.resamples} resamples) hulled with an exact interval on effective "
+             f"counts, so an RR of 0 keeps its upper bound (docs/campaigns.md). Complete: {summary['complete']}.")
+    header = ("| model | variant | n | failed | NMACs (mitigated / nominal) | P(NMAC) | 95 % CI | risk ratio | "
+              "95 % CI | SD analytic / bootstrap | induced | P(LoWC) | LoWC ratio |")
     lines = [f"# Campaign `{config.name}`", "", config.description, "", intro, "", header,
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    warned = []
     for model, variants in summary["results"].items():
         for v, r in variants.items():
-            lines.append(f"| {model} | {v} | {r['n']} | {r['n_failed']} | {_fmt(r['p_nmac'])} | "
+            lines.append(f"| {model} | {v} | {r['n']} | {r['n_failed']} | {r['nmac_count']} / "
+                         f"{r['nmac_count_nominal']} | {_fmt(r['p_nmac'])} | "
                          f"{_ci(r['p_nmac_ci95'])} | {_fmt(r['risk_ratio'])} | {_ci(r['risk_ratio_ci95'])} | "
+                         f"{_fmt(r['risk_ratio_sd'], 3)} / {_fmt(r['risk_ratio_sd_bootstrap'], 3)} | "
                          f"{_fmt(r['induced_ratio'])} | {_fmt(r['p_lowc'])} | {_fmt(r['lowc_ratio'])} |")
+            warned += [(model, v, w) for w in r["warnings"] if v != NOMINAL]
+    lines += ["", "## Checks (DEGAS, warnings only)", ""]
+    lines += ([f"- {model} / {v}: `{w['check']}`: {w['message']}" for model, v, w in warned] or ["None fired."])
     lines += ["", f"![risk ratio]({figs['rr']})", ""]
     if "cdf" in figs:
         lines += ["Weighted CDF of the minimum separation:", "", f"![CDF]({figs['cdf']})", "",
@@ -201,6 +256,8 @@ def write_report(out: Path, config: CampaignConfig, columns: dict, summary: dict
     if "scatter" in figs:
         lines += ["Minimum separation of the same encounters in the two models:", "",
                   f"![FDM vs kinematic]({figs['scatter']})", ""]
+    if columns:
+        lines += _cases_section(out, config, columns)
     lines += ["## Failed runs", ""]
     if columns:
         bad = np.flatnonzero(columns["outcome"] != Outcome.OK.value)

@@ -126,7 +126,8 @@ def _run(config, store, executor, until_rel_ci, progress, write_report) -> dict:
     if until_rel_ci is None:
         prefix = len(tasks)
     columns = _load(store, used, results)
-    stats = summarise(columns, config.models, config.variants, resamples=config.resamples, seed=config.seed)
+    stats = summarise(columns, config.models, config.variants, resamples=config.resamples, seed=config.seed,
+                      nmac_m=config.judge.nmac_m)
     summary = {"campaign": config.name, "encounters": int(sum(t.count for t in used)), "seed": config.seed,
                "complete": bool(met or (until_rel_ci is None)), "results": stats}
     atomic_write_json(out / "summary.json", summary)

@@ -17,13 +17,30 @@ def _integer(text: str) -> int:
     return value
 
 
+def cmd_replay(args) -> int:
+    from fwca_fdm.cli.replay import replay
+
+    res = replay(Path(args.campaign), args.replay, models=args.model, variants=args.variant,
+                 out=Path(args.out) if args.out else None, force=args.force)
+    if args.json:
+        print(json.dumps(res, sort_keys=True, allow_nan=False))
+        return 0
+    print(f"campaign {res['campaign']} encounter {res['encounter']} ({res['model']}, {res['variant']}, equipage "
+          f"{res['equipage']}): minimum separation {res['replay_min_separation_m']:.4f} m re-flown, "
+          f"{res['record_min_separation_m']:.4f} m in the shard")
+    print(f"  written: {res['out']}/ (scenario.toml, metrics.json, trajectory.png, replay.acmi)")
+    return 0
+
+
 def cmd_campaign(args) -> int:
+    if args.replay is not None:
+        return cmd_replay(args)
     from fwca_fdm.campaign.config import load_campaign
     from fwca_fdm.campaign.executors import make_executor
     from fwca_fdm.campaign.runner import run_campaign
 
     overrides = {"encounters": args.encounters, "seed": args.seed, "chunk": args.chunk, "models": args.model,
-                 "variants": args.variant}
+                 "variants": args.variant, "equipage": args.equipage}
     config = load_campaign(args.campaign, overrides)
     executor = make_executor(args.workers, args.scheduler)
     out = Path(args.out) if args.out else Path("out") / f"campaign_{config.name}"
@@ -54,12 +71,19 @@ def add_parsers(sub) -> None:
                         "FDM campaign over more workers, and change the results' random streams)")
     p.add_argument("--model", action="append", help="model to fly (repeatable; overrides the file)")
     p.add_argument("--variant", action="append", help="variant to fly besides none (repeatable; overrides the file)")
+    p.add_argument("--equipage", help="all (every UAV runs the law) or ownship (UAV 0 only; overrides "
+                                      "[encounter] equipage)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--workers", type=_integer, help="local worker processes (default: all cores)")
     g.add_argument("--scheduler", help="Dask: tcp://HOST:PORT of a scheduler, or local:K for a LocalCluster")
     p.add_argument("--until-rel-ci", type=float, metavar="X",
-                   help="stop once every variant's RR CI half-width / RR <= X (0.001..1), or at the cap")
-    p.add_argument("--out", help="campaign folder (default out/campaign_<name>)")
+                   help="stop once every variant's RR CI half-width / RR <= X (0.001..1), or at the cap; a variant "
+                        "with RR = 0 once its upper bound <= X times the smallest positive RR of the others (none = 1)")
+    p.add_argument("--replay", type=_integer, metavar="ENCOUNTER",
+                   help="CAMPAIGN is a campaign folder: re-fly this encounter (with one --model and one --variant, "
+                        "default the first of the campaign) into --out: scenario.toml, trajectory.png, replay.acmi")
+    p.add_argument("--out", help="campaign folder (default out/campaign_<name>); with --replay the replay's folder "
+                                 "(default out/replay_<name>_<encounter>_<model>_<variant>)")
     p.add_argument("--force", action="store_true",
                    help="replace a different campaign's results in --out, or use a non-empty folder")
     p.add_argument("--json", action="store_true", help="print exactly one JSON object (the summary)")
