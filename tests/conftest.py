@@ -1,5 +1,6 @@
 import signal
 
+import jsbsim
 import numpy as np
 import pytest
 
@@ -25,3 +26,21 @@ def pytest_configure(config):
     # the Ctrl-C tests need what a terminal gives: the default disposition, restored on exec.
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+@pytest.fixture(autouse=True)
+def _fdm_marker_is_honest(request, monkeypatch):
+    """Fail an unmarked test that creates a JSBSim FDM in this process: ``-m "not fdm"`` leaves out every FDM run."""
+    if request.node.get_closest_marker("fdm") is not None:
+        yield
+        return
+    real, created = jsbsim.FGFDMExec, []
+
+    def spy(*args, **kwargs):
+        created.append(True)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(jsbsim, "FGFDMExec", spy)
+    yield
+    if created:
+        pytest.fail(f"{request.node.nodeid} flies JSBSim: mark it @pytest.mark.fdm", pytrace=False)

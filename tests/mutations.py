@@ -1,60 +1,250 @@
 # ruff: noqa: E501
-"""Hand mutation check: apply each mutation, run the test that should catch it, restore the file.
+"""Hand mutation check: apply each mutation, run the tests that should catch it, restore the file.
 
-Run from anywhere: ``python tests/mutations.py [name filter ...]``. Prints CAUGHT or MISSED per
-mutation; exit status 1 if any is missed. Not collected by pytest (no ``test_`` prefix). The
-source file is restored even when the run is interrupted.
+Run from the repository: ``.venv/bin/python tests/mutations.py [name filter ...]`` (``--list``
+prints the table without running). Not collected by pytest (no ``test_`` prefix).
+
+Each row of :data:`MUTATIONS` replaces one short target text (it must occur exactly once in its
+file) and runs one narrow pytest selection. A mutation is
+
+* ``CAUGHT`` only when the selection ran (at least one test collected and executed) and at least
+  one test FAILED on an assertion or an exception that is not an import/syntax error;
+* ``MISSED`` when the selected tests ran and all passed (or were skipped);
+* ``ERROR`` otherwise: the target text is missing or ambiguous, the mutated file does not
+  compile, the selection collected nothing (pytest exit 5), a collection or import error, or a
+  failure that is only an import error. An error is reported for that mutation and the run goes on.
+
+Exit status 0 when every selected mutation is caught, 1 otherwise. The source file is restored
+byte for byte (and its modification time, so a cached bytecode of the original stays valid)
+after each mutation, also on Ctrl-C or SIGTERM; the test processes never write bytecode, so no
+mutant's bytecode can outlive its mutation.
+
+Re-targeting after a refactor: each row is ``Mutation(name, file, target text, replacement,
+selection)``; change the target text (keep it one short line) or the file, nothing else.
 """
+from __future__ import annotations
+
 import os
-import pathlib
+import signal
 import subprocess
 import sys
+import tempfile
+import time
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from enum import Enum
+from pathlib import Path
 
-root = pathlib.Path(__file__).resolve().parent.parent
-#: (name, file, original text, mutated text, pytest selection that must fail)
-M = [
- ("buffer_hold flies straight", "fwca_fdm/law/decide.py", "in_buffer = state.last_emergency_rps", "in_buffer = np.zeros_like(omega_nominal)", "tests/test_guards.py -k buffer_command"),
- ("buffer_path flies straight", "fwca_fdm/law/decide.py", "in_buffer = omega_nominal", "in_buffer = np.zeros_like(omega_nominal)", "tests/test_guards.py -k buffer_command"),
- ("horizon filter removed", "fwca_fdm/law/decide.py", "conflict &= cpa_time(p_rel, v_rel) <= variant.horizon_s", "pass", "tests/test_guards.py -k horizon"),
- ("comms extrapolate ignored", "fwca_fdm/sim/comms.py", "if cfg.extrapolate:", "if False:", "tests/test_guards.py -k extrapolate"),
- ("geometric tie fallback flipped", "fwca_fdm/law/decide.py", "fallback = np.where(np.abs(rel) <= np.pi / 2.0, 1.0, -1.0)", "fallback = np.where(np.abs(rel) <= np.pi / 2.0, -1.0, 1.0)", "tests/test_guards.py -k tie_fallback"),
- ("FDM Hermite -> linear", "fwca_fdm/sim/jsbsim_backend.py", "sub_pos = h00 * p0 + h10 * period_s * v0 + h01 * p1 + h11 * period_s * v1", "sub_pos = (1 - s) * p0 + s * p1", "tests/test_guards.py -k millimetre"),
- ("sweep skip branch removed", "fwca_fdm/report/sweep.py", "                        if data is None:", "                        if data is None and False:", "tests/test_guards.py -k sweep_skips"),
- ("rho_away = printed", "fwca_fdm/law/decide.py", "rho = -printed", "rho = printed", "tests/test_guards.py -k turn_rules"),
- ("geometric side flipped", "fwca_fdm/law/decide.py", "np.where(s > 0, 1.0, -1.0)", "np.where(s > 0, -1.0, 1.0)", "tests/test_guards.py -k turn_rules"),
- ("tie_snap off", "fwca_fdm/law/decide.py", "rho = np.where(np.abs(rel) < tol, 1.0, rho)", "rho = rho", "tests/test_guards.py -k tie_snap"),
- ("multi_max = min", "fwca_fdm/law/decide.py", "u_plus = np.where(pos, mag, 0.0).max(axis=-1, initial=0.0)", "u_plus = np.where(pos, mag, np.inf).min(axis=-1, initial=np.inf)", "tests/test_guards.py -k multi_max"),
- ("full_turn = half", "fwca_fdm/law/decide.py", "delta_psi_d = g - math.pi / 2.0 if", "delta_psi_d = 0.5 * g - math.pi / 4.0 if", "tests/test_guards.py -k full_turn"),
- ("margin ignored", "fwca_fdm/law/variants.py", "if self.miss_margin_m > 0.0:", "if False:", "tests/test_guards.py -k margin"),
- ("rc_lag ignores the lag", "fwca_fdm/law/params.py", "return 2.0 * params.speed_mps * (tau_turn + heading_lag_s) + 2.0 * params.r_safe_m", "return 2.0 * params.speed_mps * tau_turn + 2.0 * params.r_safe_m", "tests/test_verdicts.py -k rc_lag"),
- ("rc_closing off", "fwca_fdm/law/variants.py", "            bound = r_conflict_closing_bound_m(params)\n", "            return params\n", "tests/test_law.py -k rc_closing"),
- ("judge = law's R_s", "fwca_fdm/evaluation/metrics.py", "    two_rs = judge.nmac_m", "    two_rs = 2.0 * p.r_safe_m", "tests/test_verdicts.py -k inflates"),
- ("lag: no range criterion", "fwca_fdm/evaluation/lag.py", "    if frac < MIN_COMMAND_RANGE_FRACTION:", "    if False:", "tests/test_verdicts.py -k no_signal"),
- ("lag: no SNR criterion", "fwca_fdm/evaluation/lag.py", "    if snr < MIN_SNR:", "    if False:", "tests/test_verdicts.py -k not_explained"),
- ("validation turn rate unchecked", "fwca_fdm/evaluation/metrics.py", '"holds": bool(max(known) <= omega_max_rps * (1.0 + _RATE_FP_REL))', '"holds": True', "tests/test_verdicts.py -k can_fail"),
- ("report --claims ignored", "fwca_fdm/cli/reports.py", "claims=args.claims", 'claims="small"', "tests/test_verdicts.py -k claims_option"),
- ("validation '*' ignored", "fwca_fdm/evaluation/metrics.py", 'or ("*" in kept and avoidance)', "", "tests/test_verdicts.py -k can_fail"),
- ("judge table ignored by the simulator", "fwca_fdm/sim/base.py", "judge=self.scenario.judge,", "judge=None,", "tests/test_verdicts.py -k verdict_not_the_flight"),
- ("sweep ignores the judge", "fwca_fdm/report/sweep.py", '                    data["judge"] = {', '                    {', "tests/test_verdicts.py -k sweep_uses"),
- ("saturation removed", "fwca_fdm/law/decide.py", "    cmd = np.clip(raw, -params.omega_max_rps, params.omega_max_rps)\n    return Decision(cmd, raw, danger", "    cmd = raw\n    return Decision(cmd, raw, danger", "tests/test_guards.py -k bounded"),
- ("eq26 tie not zero", "fwca_fdm/law/decide.py", "np.where(balance < 0, -np.where(np.isfinite(u_minus), u_minus, 0.0), 0.0))", "np.where(balance < 0, -np.where(np.isfinite(u_minus), u_minus, 0.0), 0.1))", "tests/test_guards.py -k mirroring"),
-]
-only = sys.argv[1:]
-missed = 0
-for name, f, old, new, test in M:
-    if only and not any(o in name for o in only):
-        continue
-    p = root / f
-    src = p.read_text()
-    assert src.count(old) >= 1, (name, old)
-    p.write_text(src.replace(old, new, 1))
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class Mutation:
+    """One hand mutation: in ``file`` replace ``old`` (must occur once) by ``new``; ``select`` must fail."""
+
+    name: str
+    file: str
+    old: str
+    new: str
+    select: str
+
+
+M = Mutation
+MUTATIONS = (
+    # --- the law (law/decide.py, law/variants.py, law/params.py)
+    M("buffer_hold flies straight", "fwca_fdm/law/decide.py", "in_buffer = last_emergency_rps", "in_buffer = np.zeros_like(omega_nominal_rps)", "tests/test_guards.py -k buffer_command"),
+    M("buffer_path flies straight", "fwca_fdm/law/decide.py", "in_buffer = omega_nominal_rps", "in_buffer = np.zeros_like(omega_nominal_rps)", "tests/test_guards.py -k buffer_command"),
+    M("horizon filter removed", "fwca_fdm/law/decide.py", "conflict &= cpa_time(p_rel, v_rel) <= variant.horizon_s", "pass", "tests/test_guards.py -k horizon"),
+    M("geometric tie fallback flipped", "fwca_fdm/law/decide.py", "fallback = np.where(np.abs(rel) <= np.pi / 2.0, 1.0, -1.0)", "fallback = np.where(np.abs(rel) <= np.pi / 2.0, -1.0, 1.0)", "tests/test_guards.py -k tie_fallback"),
+    M("rho_away = printed", "fwca_fdm/law/decide.py", "rho = -printed", "rho = printed", "tests/test_guards.py -k turn_rules"),
+    M("geometric side flipped", "fwca_fdm/law/decide.py", "np.where(s > 0, 1.0, -1.0)", "np.where(s > 0, -1.0, 1.0)", "tests/test_guards.py -k turn_rules"),
+    M("tie_snap off", "fwca_fdm/law/decide.py", "rho = np.where(np.abs(rel) < tol, 1.0, rho)", "rho = rho", "tests/test_guards.py -k tie_snap"),
+    M("multi_max = min", "fwca_fdm/law/decide.py", "u_plus = np.where(pos, mag, 0.0).max(axis=-1, initial=0.0)", "u_plus = np.where(pos, mag, np.inf).min(axis=-1, initial=np.inf)", "tests/test_guards.py -k multi_max"),
+    M("full_turn = half", "fwca_fdm/law/decide.py", "delta_psi_d = g - math.pi / 2.0 if", "delta_psi_d = 0.5 * g - math.pi / 4.0 if", "tests/test_guards.py -k full_turn"),
+    M("saturation removed", "fwca_fdm/law/decide.py", "return np.clip(raw, -params.omega_max_rps, params.omega_max_rps), raw, last", "return raw, raw, last", "tests/test_guards.py -k bounded"),
+    M("eq26 tie not zero", "fwca_fdm/law/decide.py", "np.where(balance < 0, -np.where(np.isfinite(u_minus), u_minus, 0.0), 0.0))", "np.where(balance < 0, -np.where(np.isfinite(u_minus), u_minus, 0.0), 0.1))", "tests/test_guards.py -k mirroring"),
+    M("margin ignored", "fwca_fdm/law/variants.py", "if self.miss_margin_m > 0.0:", "if False:", "tests/test_guards.py -k margin"),
+    M("rc_lag ignores the lag", "fwca_fdm/law/params.py", "return 2.0 * params.speed_mps * (tau_turn + heading_lag_s) + 2.0 * params.r_safe_m", "return 2.0 * params.speed_mps * tau_turn + 2.0 * params.r_safe_m", "tests/test_verdicts.py -k rc_lag"),
+    M("rc_closing off", "fwca_fdm/law/variants.py", "            bound = r_conflict_closing_bound_m(params)\n", "            return params\n", "tests/test_law.py -k rc_closing"),
+    # --- the sparse law (law/sparse.py): equal to the dense law
+    M("sparse: latch kept beyond R_c^o", "fwca_fdm/law/sparse.py", "& (dist <= params.r_conflict_out_m) & valid", "& valid", "tests/test_dense.py -k sparse_law"),
+    M("sparse: rule 26 max -> min", "fwca_fdm/law/sparse.py", "np.maximum.at(u_plus, owner[pos], mag[pos])", "np.minimum.at(u_plus, owner[pos], mag[pos])", "tests/test_dense.py -k sparse_law"),
+    M("sparse: entry radius always R_c^i", "fwca_fdm/law/sparse.py", "entry = np.where(danger_prev[pi_], params.r_conflict_out_m, params.r_conflict_in_m)", "entry = params.r_conflict_in_m", "tests/test_dense.py -k sparse_law"),
+    # --- simulator paths
+    M("comms extrapolate ignored", "fwca_fdm/sim/comms.py", "if cfg.extrapolate:", "if False:", "tests/test_guards.py -k extrapolate"),
+    M("FDM Hermite -> linear", "fwca_fdm/sim/jsbsim_backend.py", "sub_pos = h00 * p0 + h10 * period_s * v0 + h01 * p1 + h11 * period_s * v1", "sub_pos = (1 - s) * p0 + s * p1", "tests/test_guards.py -k millimetre"),
+    M("judge table ignored by the simulator", "fwca_fdm/sim/base.py", "judge=self.scenario.judge,", "judge=None,", "tests/test_verdicts.py -k verdict_not_the_flight"),
+    M("batch chunk: flies straight", "fwca_fdm/sim/batch_kinematic.py", "new_pos = pos + arc_displacement(psi, omega, speed, tau_end)", "new_pos = pos + arc_displacement(psi, 0.0 * omega, speed, tau_end)", "tests/test_batch_kinematic.py -k chunk_equals_reference_pairwise"),
+    M("batch chunk: deviation skip ignores the sagitta", "fwca_fdm/sim/batch_kinematic.py", "bound = np.maximum(w[\"dev\"], new_dev) + speed * np.abs(omega) * period ** 2 / 8.0", "bound = np.maximum(w[\"dev\"], new_dev)", "tests/test_batch_kinematic.py -k chunk_equals_reference"),
+    M("batch chunk: danger time not counted", "fwca_fdm/sim/batch_kinematic.py", "danger_count[ids] += np.where(live & finite, n_danger, 0)", "pass", "tests/test_batch_kinematic.py -k chunk_equals_reference_pairwise"),
+    M("batch chunk: retires unrecovered encounters", "fwca_fdm/sim/batch_kinematic.py", "done = on_path | recovered", "done = on_path | quiet", "tests/test_batch_kinematic.py -k retiring"),
+    M("lockstep: one period too many", "fwca_fdm/sim/lockstep_fdm.py", "self.active &= self.k < self.n_periods", "self.active &= self.k <= self.n_periods", "tests/test_lockstep_fdm.py -k equals_one_by_one"),
+    M("lockstep: danger time not counted", "fwca_fdm/sim/lockstep_fdm.py", "self.danger_count[act] += dec.danger[act].sum(axis=1)", "pass", "tests/test_lockstep_fdm.py -k equals_one_by_one"),
+    M("lockstep: refinement window off by one", "fwca_fdm/sim/lockstep_fdm.py", "self._prev_sub = block[-2]", "self._prev_sub = block[-1]", "tests/test_lockstep_fdm.py -k equals_one_by_one"),
+    M("dense: time below 2 R_s double-counts period ends", "fwca_fdm/sim/dense.py", "self.below_count += int(np.count_nonzero(below[1:])) + (int(below[0]) if base == 0 else 0)", "self.below_count += int(np.count_nonzero(below))", "tests/test_dense.py -k dense_path_equals_reference"),
+    M("dense: mode switches miscounted", "fwca_fdm/sim/dense.py", "self._danger_prev = dec.danger", "pass", "tests/test_dense.py -k dense_path_equals_reference"),
+    M("dense: neighbour query radius too small", "fwca_fdm/sim/dense.py", "self.query_radius_m = p.r_detect_m + 2.0 * v_max * self.period_s + 1.0", "self.query_radius_m = 0.5 * p.r_detect_m", "tests/test_dense.py -k dense_path_equals_reference"),
+    # --- the judging point (reference metrics, campaign rows)
+    M("judge = law's R_s", "fwca_fdm/evaluation/metrics.py", "    two_rs = judge.nmac_m", "    two_rs = 2.0 * p.r_safe_m", "tests/test_verdicts.py -k inflates"),
+    M("judge: well clear judged at the NMAC bar", "fwca_fdm/evaluation/metrics.py", "well_clear_lost = bool(min_sep < judge.well_clear_m)", "well_clear_lost = bool(min_sep < judge.nmac_m)", "tests/test_verdicts.py -k verdict_not_the_flight"),
+    M("judge: campaign NMAC at the well-clear bar", "fwca_fdm/campaign/tasks.py", '"nmac": sep < cfg.judge.nmac_m', '"nmac": sep < cfg.judge.well_clear_m', "tests/test_campaign.py -k run_task_rows"),
+    M("judge: campaign loss of well clear at the NMAC bar", "fwca_fdm/campaign/tasks.py", '"lowc": sep < cfg.judge.well_clear_m', '"lowc": sep < cfg.judge.nmac_m', "tests/test_campaign.py -k run_task_rows"),
+    # --- campaign statistics (campaign/stats.py)
+    M("stats: induced ratio counts every NMAC", "fwca_fdm/campaign/stats.py", "(w * m * (1.0 - m_nom)).sum()", "(w * m).sum()", "tests/test_campaign.py -k hand_values"),
+    M("stats: P(NMAC) unweighted", "fwca_fdm/campaign/stats.py", 'res["p_nmac"] = _f(wm.sum() / sw)', 'res["p_nmac"] = _f(m.mean())', "tests/test_campaign.py -k hand_values"),
+    M("stats: failed nominal twin kept", "fwca_fdm/campaign/stats.py", 'ok = ~cur["failed"] & ~nom["failed"]\n            figs', 'ok = ~cur["failed"]\n            figs', "tests/test_campaign.py -k failed_encounters_left_out"),
+    M("stats: delta half-width not relative", "fwca_fdm/campaign/stats.py", "return _Z95 * se / r", "return _Z95 * se", "tests/test_campaign.py -k delta_half_width"),
+    # --- evaluation: lag estimate, validation checks
+    M("lag: no range criterion", "fwca_fdm/evaluation/lag.py", "    if frac < MIN_COMMAND_RANGE_FRACTION:", "    if False:", "tests/test_verdicts.py -k no_signal"),
+    M("lag: no SNR criterion", "fwca_fdm/evaluation/lag.py", "    if snr < MIN_SNR:", "    if False:", "tests/test_verdicts.py -k not_explained"),
+    M("validation turn rate unchecked", "fwca_fdm/evaluation/metrics.py", '"holds": bool(max(known) <= omega_max_rps * (1.0 + _RATE_FP_REL))', '"holds": True', "tests/test_verdicts.py -k can_fail"),
+    M("validation '*' ignored", "fwca_fdm/evaluation/metrics.py", 'or ("*" in kept and avoidance)', "", "tests/test_verdicts.py -k can_fail"),
+    # --- reports and command line
+    M("report --claims ignored", "fwca_fdm/cli/reports.py", "claims=args.claims", 'claims="small"', "tests/test_verdicts.py -k claims_option"),
+    M("sweep skip branch removed", "fwca_fdm/experiments/sweep.py", "if data is None:", "if data is None and False:", "tests/test_guards.py -k sweep_skips"),
+    M("sweep ignores the judge", "fwca_fdm/experiments/sweep.py", 'data["judge"] = {', "{", "tests/test_verdicts.py -k sweep_uses"),
+)
+
+
+class Verdict(Enum):
+    CAUGHT = "CAUGHT"
+    MISSED = "MISSED"
+    ERROR = "ERROR"
+
+
+@dataclass(frozen=True)
+class Outcome:
+    verdict: Verdict
+    ran: int
+    failed: int
+    seconds: float
+    note: str
+
+
+#: a failure whose message is one of these is the mutant failing to load, not a test catching it
+_LOAD_ERRORS = ("ImportError", "ModuleNotFoundError", "SyntaxError", "IndentationError")
+
+
+def _junit_counts(path: Path) -> tuple:
+    """``(ran, failed_on_behaviour, failed_on_load, errors)`` from a JUnit XML report."""
+    ran = failed = load = errors = 0
+    for case in ET.parse(path).getroot().iter("testcase"):
+        kinds = {child.tag: child for child in case}
+        if "skipped" in kinds:
+            continue
+        if "error" in kinds:  # setup/teardown or collection error
+            errors += 1
+            continue
+        ran += 1
+        if "failure" in kinds:
+            if (kinds["failure"].get("message") or "").lstrip().startswith(_LOAD_ERRORS):
+                load += 1
+            else:
+                failed += 1
+    return ran, failed, load, errors
+
+
+def run_selection(select: str, workdir: Path) -> Outcome:
+    """Run one pytest selection in a child process; classify its result."""
+    report = workdir / "junit.xml"
+    report.unlink(missing_ok=True)
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONDONTWRITEBYTECODE="1")
+    cmd = [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "-o", "addopts=",
+           f"--junitxml={report}", *select.split()]
+    t0 = time.perf_counter()
+    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env=env)
+    dt = time.perf_counter() - t0
+    last = (r.stdout.strip().splitlines() or [r.stderr.strip()[-200:]])[-1]
+    if r.returncode == 5:
+        return Outcome(Verdict.ERROR, 0, 0, dt, "no tests collected (exit 5)")
+    if not report.is_file():
+        return Outcome(Verdict.ERROR, 0, 0, dt, f"pytest exit {r.returncode}, no report: {last}")
+    ran, failed, load, errors = _junit_counts(report)
+    if errors or r.returncode not in (0, 1):
+        return Outcome(Verdict.ERROR, ran, failed, dt, f"collection/setup error (exit {r.returncode}): {last}")
+    if ran == 0:
+        return Outcome(Verdict.ERROR, 0, 0, dt, "no test executed (all skipped)")
+    if failed:
+        return Outcome(Verdict.CAUGHT, ran, failed, dt, last)
+    if load:
+        return Outcome(Verdict.ERROR, ran, 0, dt, "the tests failed only on an import/syntax error")
+    return Outcome(Verdict.MISSED, ran, 0, dt, last)
+
+
+class _Restore:
+    """Context that mutates one file and puts back its exact bytes and times, whatever happens."""
+
+    def __init__(self, path: Path, text: str):
+        self.path, self.text = path, text
+
+    def __enter__(self):
+        st = self.path.stat()
+        self.original = self.path.read_bytes()
+        self.times = (st.st_atime_ns, st.st_mtime_ns)
+        self.path.write_text(self.text, encoding="utf-8")
+        return self
+
+    def __exit__(self, *exc):
+        # Ctrl-C during the write-back would leave the mutant: hold SIGINT until it is done.
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            self.path.write_bytes(self.original)
+            os.utime(self.path, ns=self.times)
+            assert self.path.read_bytes() == self.original, f"could not restore {self.path}"
+        finally:
+            signal.signal(signal.SIGINT, old)
+        return False
+
+
+def check(m: Mutation, workdir: Path) -> Outcome:
+    """Apply ``m``, run its selection, restore the file."""
+    path = ROOT / m.file
+    if not path.is_file():
+        return Outcome(Verdict.ERROR, 0, 0, 0.0, f"no file {m.file}")
+    src = path.read_text(encoding="utf-8")
+    count = src.count(m.old)
+    if count != 1:
+        return Outcome(Verdict.ERROR, 0, 0, 0.0,
+                       "target text not found" if count == 0 else f"target text occurs {count} times")
+    mutated = src.replace(m.old, m.new, 1)
     try:
-        env = dict(os.environ, PYTHONPATH=str(root))
-        r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *test.split()],
-                           cwd=root, capture_output=True, text=True, env=env)
-        last = r.stdout.strip().splitlines()[-1] if r.stdout.strip() else r.stderr[-200:]
-        missed += r.returncode == 0
-        print(f"{'CAUGHT' if r.returncode != 0 else 'MISSED'}  {name}: {last}", flush=True)
-    finally:
-        p.write_text(src)
-sys.exit(1 if missed else 0)
+        compile(mutated, str(path), "exec")
+    except SyntaxError as exc:
+        return Outcome(Verdict.ERROR, 0, 0, 0.0, f"the mutant does not compile: {exc}")
+    with _Restore(path, mutated):
+        return run_selection(m.select, workdir)
+
+
+def _on_sigterm(signum, frame):
+    raise SystemExit(143)
+
+
+def main(argv: list) -> int:
+    """Run the mutations whose name contains any of ``argv`` (all without a filter); print the table."""
+    listing = "--list" in argv
+    only = [a for a in argv if a != "--list"]
+    chosen = [m for m in MUTATIONS if not only or any(o in m.name for o in only)]
+    if listing:
+        for m in chosen:
+            print(f"{m.name:52s} {m.file:36s} {m.select}")
+        return 0
+    signal.signal(signal.SIGTERM, _on_sigterm)
+    head = f"{'result':6s}  {'mutation':52s} {'file':36s} {'selection':58s} {'ran':>3s} {'fail':>4s} {'s':>6s}"
+    print(head, flush=True)
+    counts = {v: 0 for v in Verdict}
+    total = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="fwca-mutations-") as tmp:
+        for m in chosen:
+            o = check(m, Path(tmp))
+            counts[o.verdict] += 1
+            print(f"{o.verdict.value:6s}  {m.name:52s} {m.file:36s} {m.select:58s} {o.ran:3d} {o.failed:4d} "
+                  f"{o.seconds:6.1f}", flush=True)
+            if o.verdict is not Verdict.CAUGHT:
+                print(f"        -> {o.note}", flush=True)
+    print(f"{counts[Verdict.CAUGHT]} caught, {counts[Verdict.MISSED]} missed, {counts[Verdict.ERROR]} errors "
+          f"of {len(chosen)} mutations in {time.perf_counter() - total:.0f} s", flush=True)
+    return 0 if counts[Verdict.CAUGHT] == len(chosen) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -21,14 +21,13 @@ def _cases():
     for path in bundled_scenarios():
         sc = load_scenario(path)
         for (variant, model) in sorted(sc.regression):
-            yield pytest.param(path, variant, model, id=f"{sc.name}-{variant}-{model}")
+            yield pytest.param(path, variant, model, id=f"{sc.name}-{variant}-{model}",
+                               marks=[pytest.mark.fdm] if model == "fdm" else [])
 
 
 @pytest.mark.parametrize("path,variant,model", list(_cases()))
 def test_regression_pins_and_validation(path, variant, model):
     sc = load_scenario(path)
-    if model == "fdm":
-        pytest.importorskip("jsbsim")
     v = get_variant(variant)
     _, metrics = run_and_measure(sc, model, v)
     failures = check_expectations(metrics, sc.regression[(variant, model)])

@@ -11,7 +11,7 @@ from conftest import straight_uav
 from fwca_fdm.cli.main import main
 from fwca_fdm.errors import InputError
 from fwca_fdm.law.variants import get_variant
-from fwca_fdm.report.agents import COMPARED, arrays_equal
+from fwca_fdm.experiments.agents import COMPARED, arrays_equal
 from fwca_fdm.scenario.overrides import override, shortened
 from fwca_fdm.scenario.schema import load_scenario, parse_scenario
 from fwca_fdm.sim import agents as agents_mod

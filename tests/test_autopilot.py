@@ -3,9 +3,15 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from fwca_fdm.jsbsim.autopilot_design import write_autopilot_report
 
+#: every test here is a JSBSim test
+pytestmark = pytest.mark.fdm
 
+
+@pytest.mark.slow
 def test_report_files_and_margins(tmp_path):
     rep = write_autopilot_report("fwca_uav", tmp_path)
     for f in ("autopilot.md", "autopilot.json", "linear_steps.png", "nonlinear_step_reversal.png"):
@@ -41,8 +47,24 @@ def test_report_files_and_margins(tmp_path):
     assert "| roll |" in md and "reversal" in md and "| nominal |" in md and "| degraded |" in md
 
 
+@pytest.mark.slow
 def test_report_deterministic(tmp_path):
     a = write_autopilot_report("fwca_uav", tmp_path / "a")
     b = write_autopilot_report("fwca_uav", tmp_path / "b")
     assert a == b
     assert (tmp_path / "a" / "autopilot.json").read_bytes() == (tmp_path / "b" / "autopilot.json").read_bytes()
+
+
+@pytest.mark.slow
+def test_cli_json_prints_the_whole_document(tmp_path, capsys):
+    from fwca_fdm.cli import main
+    from fwca_fdm.sim.result import dumps_strict
+
+    assert main(["autopilot", "--out", str(tmp_path / "ap"), "--json"]) == 0
+    out = capsys.readouterr().out
+    # the whole of stdout is one strict JSON document (~7 kB): the file's data, infinities as null
+    data = json.loads(out, parse_constant=lambda c: pytest.fail(f"{c} is not JSON"))
+    stored = json.loads((tmp_path / "ap" / "autopilot.json").read_text())
+    assert len(out) > 2000 and data == json.loads(dumps_strict(stored)) and set(data) == set(stored)
+    assert main(["autopilot", "--out", str(tmp_path / "ap")]) == 0
+    assert capsys.readouterr().out == f"autopilot report for fwca_uav written to {tmp_path / 'ap'}/\n"

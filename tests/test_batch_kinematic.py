@@ -113,6 +113,7 @@ def test_chunk_equals_reference_with_repeated_approaches():
         _assert_same(run_batch(scs, "kinematic", v), run_batch_reference(scs, "kinematic", v))
 
 
+@pytest.mark.slow
 def test_retiring_recovered_encounters_changes_nothing(monkeypatch):
     """60-s encounters that trigger the law: retired during their L1 recovery, still equal to the reference."""
     from fwca_fdm.campaign.config import load_campaign

@@ -34,8 +34,8 @@ def test_bench_kinematic_budget_stops_growth(capsys):
     assert k["encounters_per_s_per_core"] == k["chunks"][0]["per_s"] > 0
 
 
+@pytest.mark.fdm
 def test_bench_fdm_part_reports_all_ratios(capsys):
-    pytest.importorskip("jsbsim")
     res = _bench(capsys, "--parts", "fdm", "--rounds", "1", "--steps", "2000", "--chunk-encounters", "2")
     f = res["fdm"]
     assert f["rounds"] == 1 and f["chunk"]["encounters"] == 2

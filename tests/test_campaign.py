@@ -246,6 +246,48 @@ def test_ratio_statistics_against_hand_values():
     assert lo <= r["risk_ratio"] <= hi
 
 
+def _columns(nom_nmac, mit_nmac, nom_failed, mit_failed, weight):
+    """Campaign columns of one model with the variants ``none`` and ``mit`` on the same encounters."""
+    e = len(weight)
+    ok, bad = Outcome.OK.value, Outcome.FDM_DIVERGED.value
+    nom_nmac, mit_nmac = np.asarray(nom_nmac, dtype=bool), np.asarray(mit_nmac, dtype=bool)
+    return {"model": np.array(["kinematic"] * 2 * e, dtype=object),
+            "variant": np.array(["none"] * e + ["mit"] * e, dtype=object),
+            "encounter": np.tile(np.arange(e), 2), "weight": np.tile(np.asarray(weight, dtype=float), 2),
+            "approach_angle_deg": np.zeros(2 * e), "nmac": np.concatenate([nom_nmac, mit_nmac]),
+            "lowc": np.concatenate([nom_nmac, mit_nmac]),
+            "outcome": np.array([bad if f else ok for f in (*nom_failed, *mit_failed)], dtype=object),
+            "min_separation_m": np.zeros(2 * e)}
+
+
+def test_failed_encounters_left_out_of_both_runs():
+    # encounter 0: nominal NMAC, mitigated resolved; encounter 1: both NMAC, but its nominal run failed;
+    # encounter 2: the mitigated run failed. Only encounters 0 and 3 count: RR = 0 / 1.
+    cols = _columns([1, 1, 0, 1], [0, 1, 1, 1], [False, True, False, False], [False, False, True, False],
+                    [1.0, 1.0, 1.0, 1.0])
+    r = summarise(cols, ["kinematic"], ["none", "mit"], resamples=50, seed=0)["kinematic"]
+    assert r["mit"]["n_failed"] == 2 and r["mit"]["n"] == 2
+    assert r["mit"]["risk_ratio"] == pytest.approx(1.0 / 2.0) and r["mit"]["p_nmac"] == pytest.approx(1.0 / 2.0)
+    assert r["none"]["n_failed"] == 1 and r["none"]["risk_ratio"] == 1.0
+
+
+def test_delta_half_width_agrees_with_the_bootstrap_interval():
+    from fwca_fdm.campaign.stats import delta_rel_half_width
+
+    rng = np.random.default_rng(4)
+    n = 4000
+    w = rng.exponential(1.0, n)
+    m_nom = (rng.random(n) < 0.3).astype(float)
+    m = m_nom * (rng.random(n) < 0.4)  # the law resolves 60 % of the nominal NMACs, induces none
+    r = variant_stats(w, m, m_nom, m, m_nom, resamples=2000, seed=1)
+    lo, hi = r["risk_ratio_ci95"]
+    boot_rel = 0.5 * (hi - lo) / r["risk_ratio"]
+    delta_rel = delta_rel_half_width(w, m, m_nom)
+    # two large-sample estimates of the same relative half-width (~0.06 here)
+    assert 0.03 < delta_rel < 0.12 and delta_rel == pytest.approx(boot_rel, rel=0.15)
+    assert delta_rel_half_width(w, np.zeros(n), m_nom) == math.inf
+
+
 # --- store, resume, executors ----------------------------------------------------------------
 
 def test_store_refuses_other_configuration_and_foreign_folders(tmp_path, capsys):
@@ -289,6 +331,7 @@ def test_resume_skips_finished_chunks_and_extends_the_cap(tmp_path):
     assert (ref / "summary.json").read_bytes() == (out / "summary.json").read_bytes()
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_and_scheduler_address_equal_process_pool(tmp_path):
     from dask.distributed import LocalCluster
 
@@ -342,6 +385,7 @@ def _wait_for_shard(out: Path, proc, timeout=60.0):
     raise AssertionError("no shard appeared")
 
 
+@pytest.mark.slow
 def test_kill_9_then_resume_equals_uninterrupted(tmp_path):
     import psutil
 
@@ -435,7 +479,11 @@ def test_run_task_rows():
     cols = run_task(ChunkTask(cfg, 0, 10))
     assert len(cols["encounter"]) == 30
     assert list(cols["variant"][::10]) == ["none", "paper", "combined"]
-    assert np.array_equal(cols["nmac"], cols["min_separation_m"] < cfg.judge.nmac_m)
+    sep = cols["min_separation_m"]
+    assert np.array_equal(cols["nmac"], sep < cfg.judge.nmac_m)
+    assert np.array_equal(cols["lowc"], sep < cfg.judge.well_clear_m)
+    # rows between the two bars and below the lower one, so each bar is tested
+    assert ((sep >= cfg.judge.nmac_m) & (sep < cfg.judge.well_clear_m)).any() and cols["nmac"].any()
 
 
 def test_command_line_overrides_replace_the_file():

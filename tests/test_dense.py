@@ -221,6 +221,7 @@ def test_use_dense_threshold():
         use_dense(small, "fdm", True)
 
 
+@pytest.mark.slow
 def test_dense_memory_bounded_1000_uav_60s():
     """1,000 UAVs for 60 s with the default decimated log: Python allocations stay small.
 
@@ -271,3 +272,18 @@ def test_generate_dense_refuses_a_foreign_folder_and_keeps_its_files(tmp_path):
         write_dense(tmp_path, 300, seed=1)
     path = write_dense(tmp_path, 300, seed=1, force=True)
     assert path.is_file() and (tmp_path / "user.txt").read_text() == "mine"
+
+
+def test_dense_minimum_just_before_a_period_start_is_refined_across_the_boundary():
+    """Straight head-on pass, miss 40 m, closest approach 4 ms before the period starting at 5 s: the nearest
+    sample is that period's first, so the closed-form refinement needs the previous period's last sample."""
+    from conftest import straight_uav
+
+    t_cpa, miss, v = 4.996, 40.0, 19.0
+    sc = parse_scenario({"name": "boundary", "duration_s": 10.0, "uav": [
+        straight_uav("A", [0.0, -v * t_cpa], 90.0), straight_uav("B", [miss, v * t_cpa], 270.0)]})
+    dense = run_dense(sc, get_variant("none"), DenseOptions(log_interval_s=None))
+    assert dense.min_separation_m == pytest.approx(miss, abs=1e-9)
+    assert dense.time_of_min_separation_s == pytest.approx(t_cpa, abs=1e-9)
+    ref = compute_metrics(run_scenario(sc, "kinematic", get_variant("none")))
+    assert ref["min_separation_m"] == pytest.approx(miss, abs=1e-4)  # metrics.json rounds to 0.1 mm

@@ -30,6 +30,7 @@ def test_generate_dense_bad_count_exits_2(tmp_path, capsys):
     assert not any(tmp_path.iterdir())
 
 
+@pytest.mark.slow
 def test_run_takes_dense_path_automatically_above_threshold(tmp_path, capsys):
     main(["generate", "--dense", str(DENSE_AUTO_N + 1), "--out", str(tmp_path), "--duration-s", "3"])
     capsys.readouterr()

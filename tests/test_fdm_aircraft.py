@@ -18,6 +18,9 @@ from fwca_fdm.jsbsim.aircraft import (
 from fwca_fdm.jsbsim.autopilot_design import simulate_step_reversal, step_metrics
 from fwca_fdm.resources import aircraft_dir
 
+#: every test here is a JSBSim test
+pytestmark = pytest.mark.fdm
+
 T_S = 0.1
 N_PER = 12
 

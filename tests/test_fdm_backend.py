@@ -14,6 +14,9 @@ from fwca_fdm.scenario.schema import parse_scenario
 from fwca_fdm.sim import run_scenario
 from fwca_fdm.sim.outcome import Outcome
 
+#: every test here is a JSBSim test
+pytestmark = pytest.mark.fdm
+
 
 def two_uav(**top):
     data = {"duration_s": 20.0,

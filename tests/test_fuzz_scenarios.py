@@ -15,6 +15,7 @@ import math
 import tempfile
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -161,6 +162,7 @@ def run_cli(argv):
 
 @settings(max_examples=MAX_EXAMPLES, derandomize=True, database=None, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@pytest.mark.slow
 @given(st.lists(mutation, min_size=1, max_size=3), st.booleans())
 def test_mutated_scenarios_exit_0_or_2_with_strict_json(muts, as_json):
     data = json.loads(json.dumps(BASE))

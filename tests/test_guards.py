@@ -191,9 +191,9 @@ def test_stacked_variants_are_combined_plus_one_change():
 
 # --------------------------------------------------------------------------- FDM fine log: Hermite, not linear
 
+@pytest.mark.fdm
 def test_fdm_fine_log_within_a_millimetre_of_the_fdm_steps():
     """Catches: replacing the Hermite interpolation of the FDM fine log by linear (chord sagitta 1.4 cm)."""
-    pytest.importorskip("jsbsim")
     from fwca_fdm.scenario.schema import parse_scenario
     from fwca_fdm.sim.jsbsim_backend import FdmBackend
 
@@ -216,7 +216,7 @@ def test_fdm_fine_log_within_a_millimetre_of_the_fdm_steps():
 
 def test_sweep_skips_cells_without_relative_motion(tmp_path):
     """Catches: the sweep flying (or crashing on) a same-heading, same-speed cell instead of skipping it."""
-    from fwca_fdm.report.sweep import run_sweep
+    from fwca_fdm.cli.pipeline import run_sweep
 
     s = run_sweep(["none"], ["kinematic"], tmp_path / "s", n_angles=2, n_offsets=1, min_angle_deg=0.0, jobs=1)
     by = {c["angle_deg"]: c for c in s["cells"]}

@@ -21,7 +21,7 @@ from fwca_fdm.report.baselines import (
     comparison_laws,
     comparison_lines,
 )
-from fwca_fdm.report.build import compare, resolve_variants
+from fwca_fdm.cli.pipeline import compare, resolve_variants
 from fwca_fdm.scenario.schema import load_scenario, parse_scenario
 from fwca_fdm.sim import run_scenario
 
@@ -32,7 +32,18 @@ def test_every_law_satisfies_the_interface():
     assert set(VARIANTS) < set(LAWS)
     for name, law in LAWS.items():
         assert isinstance(law, Law) and law.name == name and law.kind in LAW_KINDS
-        assert law.effective_params(P, heading_lag_s=0.3) is not None
+        eff = law.effective_params(P, heading_lag_s=0.3)
+        # a law may resize R_s (a miss margin) and R_c (a sizing rule); never the aircraft or the period
+        assert isinstance(eff, LawParams)
+        assert (eff.speed_mps, eff.omega_max_rps, eff.control_period_s) == (P.speed_mps, P.omega_max_rps,
+                                                                          P.control_period_s)
+        assert eff.r_safe_m >= P.r_safe_m and eff.r_conflict_in_m >= P.r_conflict_in_m
+        assert eff.r_conflict_out_m - eff.r_conflict_in_m == pytest.approx(P.r_conflict_out_m - P.r_conflict_in_m)
+        assert eff.r_detect_m >= eff.r_conflict_out_m
+        if law.kind == "baseline":
+            assert eff == P
+        if law.needs_heading_lag:  # a later turn needs a larger conflict radius
+            assert law.effective_params(P, heading_lag_s=1.0).r_conflict_in_m > eff.r_conflict_in_m
     assert laws_of_kind("baseline") == ["mvp", "vo", "vo_reciprocal"]
     assert "paper" in laws_of_kind("variant") and "mvp" not in laws_of_kind("variant")
     with pytest.raises(InputError):
@@ -162,6 +173,7 @@ def test_comparison_table_columns_and_totals():
     assert baseline_section(".", [r for r in rows if r["variant"] in ("paper", "combined")]) == ""
 
 
+@pytest.mark.slow
 def test_compare_with_baselines_writes_the_comparison_and_replay(tmp_path):
     out = tmp_path / "cmp"
     assert main(["compare", "head_on", "--variant", "paper", "--variant", "mvp", "--variant", "vo",

@@ -13,7 +13,7 @@ from fwca_fdm.sim.batch import (
 )
 from fwca_fdm.sim.outcome import Outcome
 
-pytest.importorskip("jsbsim")
+pytestmark = pytest.mark.fdm
 
 
 def _encounters(n_uav, count, seed, extra=None):

@@ -173,6 +173,7 @@ def test_more_iterations_reach_the_linearisation_fixed_point():
     assert np.abs(cold.plan_rps - warm.plan_rps).max() > 1e-2
 
 
+@pytest.mark.slow
 def test_cli_guidance_mpc_and_bench(tmp_path, capsys):
     import json
 

@@ -38,6 +38,9 @@ from fwca_fdm.sim.base import FlightState, Simulator
 from fwca_fdm.sim.kinematic import KinematicBackend
 from fwca_fdm.sim.navigation import GpsNavigator
 
+#: every test here is a JSBSim test
+pytestmark = pytest.mark.fdm
+
 DT = 1.0 / 120.0
 LBF_N = 4.4482216
 FT_M = 0.3048
@@ -350,6 +353,7 @@ def test_realism_effects_switch_only_the_listed_effects():
     np.testing.assert_array_equal(ideal.estimated_state().pos_m, ideal.state().pos_m)
 
 
+@pytest.mark.slow
 def test_fdm_navigation_realism_broadcasts_the_estimate():
     sc = load_scenario("crossing_90")
     nav = dataclasses.replace(sc, fdm=dataclasses.replace(sc.fdm, realism="nominal", realism_effects=("navigation",)))

@@ -141,8 +141,9 @@ def test_output_of_another_command_is_refused(good, tmp_path):
         check_output_dir(out, "compare")
 
 
+@pytest.mark.slow
 def test_report_into_a_git_checkout_keeps_git_files(tmp_path):
-    from fwca_fdm.report.build import build_report
+    from fwca_fdm.cli.pipeline import build_report
 
     out = tmp_path / "site"
     out.mkdir()
@@ -209,12 +210,11 @@ def test_closed_stdout_is_not_an_internal_error():
 
 
 def test_bad_fdm_input_in_a_report_exits_2_before_any_run(tmp_path, monkeypatch):
-    pytest.importorskip("jsbsim")
 
     def no_work(*a, **k):
         raise AssertionError("ran before the inputs were checked")
 
-    monkeypatch.setattr("fwca_fdm.report.build.run_tasks", no_work)
+    monkeypatch.setattr("fwca_fdm.experiments.tasks.run_tasks", no_work)
     for extra, key in (('[fdm]\naircraft = "no_such_plane"\n', "fdm.aircraft"),
                        ("[fdm]\nrate_hz = 125.0\n", "fdm.rate_hz")):
         f = tmp_path / "s.toml"
@@ -387,6 +387,7 @@ def test_uav_count_is_capped_before_parsing_each_uav():
     assert exc.value.key == "uav"
 
 
+@pytest.mark.slow
 def test_dev_zero_fifo_and_huge_files_are_rejected_fast(tmp_path):
     fifo = tmp_path / "fifo.toml"
     os.mkfifo(fifo)
@@ -445,8 +446,8 @@ def test_strict_json_replaces_non_finite_numbers_by_null():
     assert json.loads(text) == {"a": None, "b": [None, None, None], "c": 3, "d": "non_finite"}
 
 
+@pytest.mark.fdm
 def test_fdm_altitude_below_ground_ends_the_run():
-    pytest.importorskip("jsbsim")
     from fwca_fdm.sim.jsbsim_backend import GROUND_FLOOR_M, FdmBackend
 
     sc = parse_scenario({"duration_s": 1.0, "fdm": {"altitude_loss_limit_m": 1000.0}, "uav": [
@@ -606,7 +607,7 @@ def test_bad_arguments_exit_2_with_one_line(case, tmp_path, monkeypatch):
     def no_work(*a, **k):
         raise AssertionError("work started before the arguments were checked")
 
-    monkeypatch.setattr("fwca_fdm.report.build.run_tasks", no_work)
+    monkeypatch.setattr("fwca_fdm.experiments.tasks.run_tasks", no_work)
     if argv[0] in ("generate", "sweep", "report", "compare"):
         argv = argv + ["--out", str(tmp_path / "o")]
     rc, _, err = cli(*argv)

@@ -10,6 +10,8 @@ import pytest
 from fwca_fdm.evaluation.metrics import compute_metrics
 from fwca_fdm.evaluation.runner import run_and_measure
 from fwca_fdm.law.variants import get_variant
+from fwca_fdm.cli import pipeline
+from fwca_fdm.evaluation import manoeuvre
 from fwca_fdm.report import build as report
 from fwca_fdm.scenario.schema import load_scenario
 from fwca_fdm.sim.outcome import Outcome
@@ -28,12 +30,13 @@ def built(tmp_path_factory):
     outs = []
     for k, jobs in enumerate((1, 2)):  # serial and parallel must agree byte for byte
         out = base / f"r{k}"
-        summary = report.build_report(scs, ["none", "paper", "combined"], ["kinematic"], out, jobs=jobs,
+        summary = pipeline.build_report(scs, ["none", "paper", "combined"], ["kinematic"], out, jobs=jobs,
                                       claims="small")
         outs.append((out, summary))
     return outs
 
 
+@pytest.mark.slow
 def test_report_files_exist_and_are_linked(built):
     out, _ = built[0]
     index = (out / "index.md").read_text()
@@ -59,6 +62,7 @@ def test_report_files_exist_and_are_linked(built):
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]
 
 
+@pytest.mark.slow
 def test_report_is_byte_identical_serial_vs_parallel(built):
     (a, _), (b, _) = built
     for rel in ["index.md", "summary.json"] + [f"{s}/report.md" for s in SCENARIOS] + \
@@ -66,6 +70,7 @@ def test_report_is_byte_identical_serial_vs_parallel(built):
         assert (a / rel).read_bytes() == (b / rel).read_bytes(), rel
 
 
+@pytest.mark.slow
 def test_claims_section_with_numbers(built):
     out, summary = built[0]
     index = (out / "index.md").read_text()
@@ -84,6 +89,7 @@ def test_claims_section_with_numbers(built):
     assert "Regression pins" in index and "Validation checks, physics" in index
 
 
+@pytest.mark.slow
 def test_summary_table_matches_runs(built):
     _, summary = built[0]
     assert len(summary["rows"]) == len(SCENARIOS) * 3
@@ -114,6 +120,7 @@ def test_unknown_variant_and_model_exit_2(tmp_path):
     assert r.returncode == 2 and "warp" in r.stderr and not (tmp_path / "y").exists()
 
 
+@pytest.mark.slow
 def test_compare_cli_kinematic(tmp_path):
     out = tmp_path / "cmp"
     r = fwca("compare", "head_on", "--variant", "paper", "--models", "kinematic", "--out", str(out), "--jobs", "1")
@@ -151,8 +158,8 @@ def test_verdicts_and_failed_fdm_with_fake_extras(tmp_path):
     fake.failure, fake.failure_reason = Outcome.FDM_STALL, "alpha above stall at t = 30 s"
     fm = compute_metrics(fake)
     assert fm["status"] == "fdm_stall" and fm["uav"]["A"]["heading_rate_lag_s"] == pytest.approx(0.35, abs=1e-9)
-    recs = {("combined", "kinematic"): {"metrics": km, "manoeuvre": report.manoeuvre_summary(kin), "result": kin},
-            ("combined", "fdm"): {"metrics": fm, "manoeuvre": report.manoeuvre_summary(fake), "result": fake}}
+    recs = {("combined", "kinematic"): {"metrics": km, "manoeuvre": manoeuvre.manoeuvre_summary(kin), "result": kin},
+            ("combined", "fdm"): {"metrics": fm, "manoeuvre": manoeuvre.manoeuvre_summary(fake), "result": fake}}
     report.write_compare(tmp_path, sc, ["combined"], ["kinematic", "fdm"], recs)
     text = (tmp_path / "report.md").read_text()
     assert "FAILED: status fdm_stall" in text and "alpha above stall" in text
@@ -174,17 +181,18 @@ def test_verdicts_and_failed_fdm_with_fake_extras(tmp_path):
 def test_danger_stretches_distance():
     sc = load_scenario("head_on")
     res, m = run_and_measure(sc, "kinematic", get_variant("combined"))
-    st = report.danger_stretches(res)
+    st = manoeuvre.danger_stretches(res)
     for uid, lst in st.items():
         assert sum(s["duration_s"] for s in lst) == pytest.approx(m["uav"][uid]["danger_time_s"], abs=1e-6)
         for s in lst:  # constant speed in the kinematic model
             assert s["distance_m"] == pytest.approx(19.0 * s["duration_s"], rel=1e-3)
 
 
+@pytest.mark.fdm
+@pytest.mark.slow
 def test_compare_with_fdm(tmp_path):
-    pytest.importorskip("fwca_fdm.sim.jsbsim_backend")
     sc = load_scenario("paper_two_uav")
-    path = report.compare(sc, ["paper"], ["kinematic", "fdm"], tmp_path / "c", jobs=1)
+    path = pipeline.compare(sc, ["paper"], ["kinematic", "fdm"], tmp_path / "c", jobs=1)
     text = path.read_text()
     assert "(paper_fdm_tracking.png)" in text and (tmp_path / "c" / "paper_fdm_tracking.png").is_file()
     assert "(fdm) — heading-rate lag" in text
@@ -194,13 +202,13 @@ def test_report_replaces_only_its_own_files(tmp_path):
     from fwca_fdm.output import output_transaction
 
     out = tmp_path / "reports"
-    report.build_report([load_scenario("head_on")], ["paper"], ["kinematic"], out, jobs=1, claims="off")
+    pipeline.build_report([load_scenario("head_on")], ["paper"], ["kinematic"], out, jobs=1, claims="off")
     assert (out / "head_on" / "report.md").is_file()
     with output_transaction(out / "autopilot", "autopilot") as tmp:  # another command's output inside
         (tmp / "autopilot.md").write_text("keep me\n")
     (out / "notes.txt").write_text("mine\n")
     (out / "head_on" / "my_notes.md").write_text("mine too\n")
-    report.build_report([load_scenario("crossing_90")], ["paper"], ["kinematic"], out, jobs=1, claims="off")
+    pipeline.build_report([load_scenario("crossing_90")], ["paper"], ["kinematic"], out, jobs=1, claims="off")
     assert (out / "autopilot" / "autopilot.md").read_text() == "keep me\n"
     assert (out / "notes.txt").read_text() == "mine\n"
     # the stale scenario's own files are gone, the user's file in that folder stays

@@ -2,10 +2,11 @@
 import json
 
 import numpy as np
+import pytest
 
 from fwca_fdm.cli.main import main
+from fwca_fdm.experiments.agents import rejoin_stats
 from fwca_fdm.law.variants import get_variant
-from fwca_fdm.report.agents import rejoin_stats
 from fwca_fdm.scenario.overrides import override, shortened
 from fwca_fdm.scenario.schema import load_scenario, parse_scenario
 from fwca_fdm.sim.registry import run_scenario
@@ -42,6 +43,7 @@ def test_shortened_scenario_is_on_the_paths():
     assert short.duration_s == 5.0
 
 
+@pytest.mark.slow
 def test_agents_command_end_to_end(tmp_path):
     out = tmp_path / "agents"
     rc = main(["agents", "paper_two_uav", "--no-fdm", "--variants", "combined", "--realtime", "paper_two_uav", "--realtime-s", "1",

@@ -8,13 +8,9 @@ import sys
 import pytest
 
 from fwca_fdm.errors import InputError
-from fwca_fdm.report.sensitivity import (
-    configurations,
-    default_variants,
-    plot_tornado,
-    run_sensitivity,
-    summarise,
-)
+from fwca_fdm.cli.pipeline import run_sensitivity
+from fwca_fdm.experiments.sensitivity import configurations, default_variants, summarise
+from fwca_fdm.report.sensitivity import plot_tornado
 from fwca_fdm.scenario.schema import REALISM_EFFECTS
 
 
@@ -50,6 +46,8 @@ def test_configurations_and_variants():
         configurations("ideal")
 
 
+@pytest.mark.fdm
+@pytest.mark.slow
 def test_run_writes_tornado_table_and_json(tmp_path):
     out = tmp_path / "sens"
     res = run_sensitivity(out, scenarios=["crossing_90"], variants=["combined"], envelope_angles_deg=(150.0,),
@@ -69,6 +67,8 @@ def test_run_writes_tornado_table_and_json(tmp_path):
     assert "env_a150" in md and "tornado.png" in md
 
 
+@pytest.mark.fdm
+@pytest.mark.slow
 def test_seeds_make_cases_per_realisation(tmp_path):
     res = run_sensitivity(tmp_path / "s", scenarios=["crossing_90"], variants=["paper"], envelope_angles_deg=(),
                           seeds=2, jobs=1)
@@ -80,6 +80,7 @@ def test_seeds_make_cases_per_realisation(tmp_path):
     assert res["summary"]["paper"]["sensors"]["shift_m"]["n"] == 2
 
 
+@pytest.mark.slow
 def test_cli_bad_input_exit_2(tmp_path):
     for args in (["--level", "ideal"], ["--jobs", "0"], ["--envelope-angles", "200"], ["--variants", "nope"],
                  ["--seeds", "0"]):

@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 from fwca_fdm.law.params import LawParams
-from fwca_fdm.report.sweep import encounter_dict, encounter_geometry, grid, run_sweep
+from fwca_fdm.cli.pipeline import run_sweep
+from fwca_fdm.experiments.sweep import grid
+from fwca_fdm.scenario.families import encounter_dict, encounter_geometry
 from fwca_fdm.scenario.schema import parse_scenario
 
 
@@ -96,8 +98,8 @@ def test_sweep_cli_bad_input(tmp_path):
     assert not (tmp_path / "s").exists()
 
 
+@pytest.mark.fdm
 def test_sweep_fdm_tiny(tmp_path):
-    pytest.importorskip("fwca_fdm.sim.jsbsim_backend")
     s = run_sweep(["none"], ["kinematic", "fdm"], tmp_path / "s", n_angles=1, n_offsets=1, max_offset_m=0.0,
                   jobs=1)
     assert (tmp_path / "s" / "heatmap_none_r1.png").is_file()

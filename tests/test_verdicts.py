@@ -20,7 +20,9 @@ from fwca_fdm.evaluation.metrics import (
 from fwca_fdm.evaluation.runner import run_and_measure
 from fwca_fdm.law.params import LawParams, r_conflict_closing_lag_bound_m
 from fwca_fdm.law.variants import VARIANTS, get_variant
-from fwca_fdm.report import claims as C
+from fwca_fdm.experiments import claims as C
+from fwca_fdm.report import claims as R
+from fwca_fdm.scenario import families as F
 from fwca_fdm.scenario.schema import ValidationConfig, load_scenario, parse_scenario
 from fwca_fdm.sim import run_scenario
 
@@ -67,8 +69,8 @@ def test_mean_delay_of_a_first_order_step_is_tau():
     assert step_mean_delay_s(t, y, 1.0, 8.0, 0.0, 1.0) == pytest.approx(tau, abs=2e-3)
 
 
+@pytest.mark.fdm
 def test_lag_estimate_against_the_autopilots_own_step_response():
-    pytest.importorskip("jsbsim")
     from fwca_fdm.jsbsim.aircraft import load_aircraft_config
     from fwca_fdm.jsbsim.autopilot_design import simulate_step_reversal, step_metrics
     from fwca_fdm.jsbsim.lag import measured_heading_lag_s
@@ -91,8 +93,8 @@ def test_lag_estimate_against_the_autopilots_own_step_response():
     assert mean_delay == step_mean_delay_s(log["t_s"], log["psi_dot_rps"], log["t_step_s"], log["t_rev_s"], 0.0, W)
 
 
+@pytest.mark.fdm
 def test_fdm_run_with_no_manoeuvre_reports_no_lag():
-    pytest.importorskip("jsbsim")
     sc = load_scenario("paper_three_uav")  # symmetric: (26) ties, the command stays ~0
     _, m = run_and_measure(sc, "fdm", get_variant("paper"))
     for u in m["uav"].values():
@@ -126,8 +128,8 @@ def test_a_variant_that_inflates_r_s_is_judged_at_the_scenarios_bar():
     assert res.params.r_safe_m == 15.0 + 0.5 * v.miss_margin_m  # the law flies with a larger R_s
     assert m["judge"]["nmac_m"] == 30.0                            # the bar does not move
     assert m["collision"] == (m["min_separation_m"] < 30.0)
-    # the law's own R_s would have called this a collision
-    assert m["min_separation_m"] < 2 * res.params.r_safe_m or m["min_separation_m"] > 30.0
+    # this encounter ends between the two bars: the law's own 2 R_s would have called it a collision
+    assert 30.0 < m["min_separation_m"] < 2 * res.params.r_safe_m and not m["collision"]
 
 
 def test_judge_table_changes_the_verdict_not_the_flight():
@@ -135,11 +137,12 @@ def test_judge_table_changes_the_verdict_not_the_flight():
     b = run_and_measure(_two(judge={"nmac_m": 40.0, "well_clear_m": 60.0}), "kinematic", get_variant("combined"))[1]
     assert a["min_separation_m"] == b["min_separation_m"] and 30.0 < a["min_separation_m"] < 40.0
     assert not a["collision"] and b["collision"]
+    assert a["well_clear_lost"] and a["judge"] == {"nmac_m": 30.0, "well_clear_m": 55.0}  # 30 < sep < 55
     assert b["well_clear_lost"] and b["judge"] == {"nmac_m": 40.0, "well_clear_m": 60.0}
 
 
 def test_sweep_uses_the_judge(tmp_path):
-    from fwca_fdm.report.sweep import run_sweep
+    from fwca_fdm.cli.pipeline import run_sweep
     from fwca_fdm.scenario.judge import Judge
 
     s = run_sweep(["combined"], ["kinematic"], tmp_path / "s", n_angles=1, n_offsets=1, jobs=1,
@@ -212,18 +215,18 @@ def test_kinematic_runs_meet_the_physics_validation():
 
 def test_family_members_are_what_they_say():
     p = LawParams()
-    for m in C.two_uav_family({"angles_deg": (60, 120, 180), "offsets_m": (0.0, 15.0), "spreads_s": (0.0, 1.5)}, p):
+    for m in F.two_uav_family({"angles_deg": (60, 120, 180), "offsets_m": (0.0, 15.0), "spreads_s": (0.0, 1.5)}, p):
         sc = parse_scenario(m.scenario, name=m.scenario["name"])
         psi_b = math.degrees(sc.headings_rad()[1])
         assert psi_b == pytest.approx(m.label["angle_deg"])
         if m.label["spread_s"] == 0.0:  # unavoided miss = |offset|
-            assert C.unavoided_min_cpa_m(m.scenario) == pytest.approx(abs(m.label["offset_m"]), abs=1e-6)
-    sym = parse_scenario(C.three_uav_family(1, p)[0].scenario)
+            assert F.unavoided_min_cpa_m(m.scenario) == pytest.approx(abs(m.label["offset_m"]), abs=1e-6)
+    sym = parse_scenario(F.three_uav_family(1, p)[0].scenario)
     bundled = load_scenario("paper_three_uav")
     np.testing.assert_allclose(sym.positions_m(), bundled.positions_m(), atol=1e-3)
-    fam = C.three_uav_family(6, p)
-    assert fam[1].label != fam[2].label and C.three_uav_family(6, p)[5].label == fam[5].label  # seeded
-    assert all(C.unavoided_min_cpa_m(m.scenario) < 30.0 for m in fam)
+    fam = F.three_uav_family(6, p)
+    assert fam[1].label != fam[2].label and F.three_uav_family(6, p)[5].label == fam[5].label  # seeded
+    assert all(F.unavoided_min_cpa_m(m.scenario) < 30.0 for m in fam)
 
 
 def test_claim_summary_fractions_and_no_best_of():
@@ -233,27 +236,27 @@ def test_claim_summary_fractions_and_no_best_of():
             {"family": "three_uav", "model": "kinematic", "variant": "paper", "index": [0, 1],
              "min_separation_m": [24.7, 24.69], "max_deviation_m": [1.0, 1.0], "outcome": ["ok", "fdm_stall"],
              "reason": ["", "x"]}]
-    s = C.summarise_claims(recs, ["paper"], ["kinematic"], sizes=C.SMALL_SIZES)
+    s = C.summarise_claims(recs, ["paper"], ["kinematic"], sizes=F.SMALL_SIZES)
     two, three = (c["rows"][0] for c in s["claims"])
     assert (two["n_held"], two["fraction_held"], two["n_excluded"]) == (1, 0.5, 0)
     assert (three["n_held"], three["n_failed"], three["fraction_below_paper_value"]) == (1, 1, 0.0)
-    text = "\n".join(C.claims_table_lines(s) + C.claims_overview_lines(s))
+    text = "\n".join(R.claims_table_lines(s) + R.claims_overview_lines(s))
     assert "1/2 (50 %)" in text and "24.7 m" in text and "best" not in text
 
 
 def test_claims_over_a_small_family_end_to_end():
-    tasks = C.claim_tasks(["combined"], ["kinematic"], sizes=C.SMALL_SIZES)
+    tasks = C.claim_tasks(["combined"], ["kinematic"], sizes=F.SMALL_SIZES)
     recs = [C.claims_worker(t) for t in tasks]
-    s = C.summarise_claims(recs, ["combined"], ["kinematic"], sizes=C.SMALL_SIZES)
+    s = C.summarise_claims(recs, ["combined"], ["kinematic"], sizes=F.SMALL_SIZES)
     two = s["claims"][0]["rows"][0]
     assert two["n_members"] == 2 and two["n_held"] == sum(
         x > 30.0 for r in recs if r["family"] == "two_uav" for x in r["min_separation_m"])
-    a, worst, med = C.angle_curves(s, "kinematic", "combined")
+    a, worst, med = R.angle_curves(s, "kinematic", "combined")
     assert a.tolist() == [90.0, 180.0] and np.all(worst <= med)
 
 
+@pytest.mark.fdm
 def test_rc_lag_uses_the_aircrafts_measured_lag():
-    pytest.importorskip("jsbsim")
     from fwca_fdm.jsbsim.lag import measured_heading_lag_s
     from fwca_fdm.sim.flown import flown_params
 

@@ -9,8 +9,7 @@ from fwca_fdm.errors import InputError
 
 
 def cmd_agents(args) -> int:
-    from fwca_fdm.report.agents import build_agents_report
-    from fwca_fdm.report.build import resolve_variants
+    from fwca_fdm.cli.pipeline import build_agents_report, resolve_variants
 
     if not 1 <= args.rounds <= 20:
         raise InputError(f"must be in [1, 20], got {args.rounds}", key="rounds")

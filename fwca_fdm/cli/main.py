@@ -26,18 +26,6 @@ def _progress_bar(total: int, desc: str, enabled: bool):
     return tqdm(total=total, desc=desc, unit="step", disable=not enabled, leave=False, file=sys.stderr)
 
 
-def _int_in(value: int, lo: int, hi: int, key: str) -> int:
-    if not lo <= value <= hi:
-        raise InputError(f"must be in {lo}..{hi}, got {value}", key=key)
-    return value
-
-
-def _float_in(value: float, lo: float, hi: float, key: str) -> float:
-    if not lo <= value <= hi:  # also false for NaN
-        raise InputError(f"must be in [{lo:g}, {hi:g}], got {value}", key=key)
-    return value
-
-
 def cmd_run(args) -> int:
     from fwca_fdm.evaluation.runner import run_and_measure, summary_lines, write_run
     from fwca_fdm.law.registry import get_law
@@ -136,10 +124,10 @@ def cmd_autopilot(args) -> int:
             rep = write_autopilot_report(args.aircraft, tmp)
     except AircraftError as exc:
         raise InputError(str(exc), key="aircraft") from None
-    print(f"autopilot report for {args.aircraft} written to {out}/")
-    if isinstance(rep, dict):
-
-        print(dumps_strict(rep)[:2000] if args.json else "")
+    if args.json:  # stdout is the whole document (what autopilot.json holds), nothing else
+        print(dumps_strict(rep))
+    else:
+        print(f"autopilot report for {args.aircraft} written to {out}/")
     return 0
 
 
@@ -152,7 +140,7 @@ def _csv(text: str, conv, key: str) -> tuple:
 
 def cmd_bench(args) -> int:
     if args.mpc:
-        from fwca_fdm.report.agents import mpc_solve_times
+        from fwca_fdm.experiments.agents import mpc_solve_times
 
         res = mpc_solve_times(args.mpc_scenario, rounds=args.rounds)
         if args.json:
@@ -228,11 +216,6 @@ def _bench_lines(res: dict) -> list:
     return lines
 
 
-#: argument bounds of ``fwca bench`` (docs/scenarios.md, "Command bounds")
-MAX_BENCH_ROUNDS = 100
-MAX_BENCH_STEPS = 10_000_000
-
-
 def _add_parsers(sub) -> None:
     from fwca_fdm.law.registry import LAWS
 
@@ -280,7 +263,7 @@ def _add_parsers(sub) -> None:
     p = sub.add_parser("autopilot", help="design check of the FDM autopilot -> reports/autopilot")
     p.add_argument("--aircraft", default="fwca_uav")
     p.add_argument("--out", default="reports/autopilot")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print the report's data (autopilot.json) as JSON")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.set_defaults(func=cmd_autopilot)
 

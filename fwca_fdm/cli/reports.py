@@ -19,7 +19,7 @@ def _jobs(args) -> int:
 
 def cmd_compare(args) -> int:
     from fwca_fdm.output import safe_component
-    from fwca_fdm.report.build import compare, resolve_models, resolve_variants
+    from fwca_fdm.cli.pipeline import compare, resolve_models, resolve_variants
     from fwca_fdm.scenario.schema import load_scenario
 
     scenario = load_scenario(args.scenario)
@@ -33,7 +33,7 @@ def cmd_compare(args) -> int:
 
 def cmd_report(args) -> int:
     from fwca_fdm.law.registry import LAWS
-    from fwca_fdm.report.build import build_report, resolve_models, resolve_variants
+    from fwca_fdm.cli.pipeline import build_report, resolve_models, resolve_variants
     from fwca_fdm.scenario.schema import bundled_scenarios, load_scenario
 
     specs = args.scenarios if args.scenarios else bundled_scenarios()
@@ -60,8 +60,8 @@ def cmd_report(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from fwca_fdm.report.build import resolve_models, resolve_variants
-    from fwca_fdm.report.sweep import DEFAULT_VARIANTS, run_sweep
+    from fwca_fdm.cli.pipeline import resolve_models, resolve_variants, run_sweep
+    from fwca_fdm.experiments.sweep import DEFAULT_VARIANTS
 
     variants = resolve_variants(args.variants, DEFAULT_VARIANTS)
     models = resolve_models(args.models)

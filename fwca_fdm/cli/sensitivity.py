@@ -8,7 +8,7 @@ from fwca_fdm.errors import InputError
 
 
 def cmd_sensitivity(args) -> int:
-    from fwca_fdm.report.sensitivity import run_sensitivity
+    from fwca_fdm.cli.pipeline import run_sensitivity
 
     if not 1 <= args.jobs <= MAX_JOBS:
         raise InputError(f"must be in 1..{MAX_JOBS}, got {args.jobs}", key="jobs")
@@ -31,7 +31,7 @@ def cmd_sensitivity(args) -> int:
 
 def add_parsers(sub) -> None:
     """Add ``sensitivity`` to the ``fwca`` subparsers."""
-    from fwca_fdm.report.sensitivity import DEFAULT_ENVELOPE_ANGLES_DEG
+    from fwca_fdm.experiments.sensitivity import DEFAULT_ENVELOPE_ANGLES_DEG
 
     p = sub.add_parser("sensitivity", help="FDM realism effects one at a time and together: tornado + table")
     p.add_argument("--level", choices=["nominal", "degraded"], default="nominal",

@@ -1,34 +1,24 @@
 """Compare reports (one scenario, kinematic vs FDM) and the full report over all scenarios.
 
-Pure computation (verdicts, tables, claims, findings, markdown text) is kept
-apart from the I/O functions (:func:`run_tasks`, :func:`write_compare`,
-:func:`compare`, :func:`build_report`). Markdown and JSON contain no time
+Renders what :mod:`fwca_fdm.experiments.tasks` flew: pure computation (verdicts, tables,
+findings, markdown text) apart from the writers (:func:`write_compare`,
+:func:`write_compare_output`, :func:`write_report`). Markdown and JSON contain no time
 stamps or wall-clock times, so equal inputs give equal bytes.
 """
 from __future__ import annotations
 
 import math
-import sys
+from dataclasses import asdict
 from pathlib import Path
 
-import numpy as np
-
-from fwca_fdm.campaign.executors import PoolExecutor
-from fwca_fdm.errors import InputError
 from fwca_fdm.evaluation.acmi import write_acmi
 from fwca_fdm.law.registry import get_law
-from fwca_fdm.output import check_output_dir, output_transaction, safe_component
+from fwca_fdm.output import output_transaction, safe_component
+from fwca_fdm.report import plots
 from fwca_fdm.report.baselines import baseline_section
-from fwca_fdm.report.claims import (
-    CLAIM_VARIANTS,
-    claim_tasks,
-    claims_worker,
-    summarise_claims,
-)
-from fwca_fdm.report.claims import SIZES as CLAIM_SIZES
+from fwca_fdm.report.claims import claims_overview_lines, claims_table_lines
 from fwca_fdm.report.findings import check_counts, findings_lines
 from fwca_fdm.sim.outcome import Outcome
-from fwca_fdm.sim.registry import MODELS, fdm_available
 from fwca_fdm.sim.result import write_json
 
 #: variants that get figures in ``fwca report`` (when selected)
@@ -40,108 +30,7 @@ ALTITUDE_TOL_RS = 0.1          # constant altitude holds if |h - h_ref| <= 0.1 R
 MANOEUVRE_TOL_RCI = 0.1        # assumption 3 holds if distance flown in danger mode <= 0.1 R_c^i
 
 
-# --------------------------------------------------------------------------- selection
-
-def resolve_models(requested) -> list:
-    """Models to run.
-
-    Parameters
-    ----------
-    requested : list of str or None
-        None: both models if the FDM backend is available, else kinematic only
-        (with a note on stderr).
-
-    Raises
-    ------
-    InputError
-        Unknown model, or ``fdm`` asked for while its backend is missing.
-    """
-    if requested is None:
-        if fdm_available():
-            return list(MODELS)
-        print("fwca: note: FDM backend not available, running the kinematic model only",
-              file=sys.stderr)
-        return ["kinematic"]
-    out = []
-    for m in requested:
-        if m not in MODELS:
-            raise InputError(f"unknown model {m!r} (known: {', '.join(MODELS)})", key="models")
-        if m not in out:
-            out.append(m)
-    if "fdm" in out and not fdm_available():
-        raise InputError("FDM backend (fwca_fdm.sim.jsbsim_backend) is not available; use --models kinematic",
-                         key="models")
-    if not out:
-        raise InputError("no model given", key="models")
-    return out
-
-
-def resolve_variants(requested, default) -> list:
-    """Law names (variants or baselines), validated, duplicates removed, order kept."""
-    names = list(default) if requested is None else list(requested)
-    out = []
-    for name in names:
-        get_law(name)
-        if name not in out:
-            out.append(name)
-    if not out:
-        raise InputError("no variant given", key="variants")
-    return out
-
-
 # --------------------------------------------------------------------------- pure computation
-
-def danger_stretches(res) -> dict:
-    """Contiguous danger-mode stretches of each UAV.
-
-    Parameters
-    ----------
-    res : RunResult
-
-    Returns
-    -------
-    stretches : dict of str -> list of dict
-        Per UAV id: ``{"t_start_s", "duration_s", "distance_m"}`` (distance
-        flown over ground during the stretch, m).
-    """
-    period = res.params.control_period_s
-    out = {}
-    for i, uid in enumerate(res.ids):
-        d = res.danger[:, i] if len(res.t_ctrl_s) else np.zeros(0, dtype=bool)
-        starts = np.flatnonzero(d & ~np.concatenate([[False], d[:-1]]))
-        ends = np.flatnonzero(d & ~np.concatenate([d[1:], [False]]))
-        steps = np.linalg.norm(np.diff(res.pos_m[:, i], axis=0), axis=-1)
-        cum = np.concatenate([[0.0], np.cumsum(steps)])
-        lst = []
-        for a, b in zip(starts, ends):
-            t0, t1 = float(res.t_ctrl_s[a]), float(res.t_ctrl_s[b] + period)
-            dist = float(np.interp(t1, res.t_s, cum) - np.interp(t0, res.t_s, cum))
-            lst.append({"t_start_s": round(t0, 3), "duration_s": round(t1 - t0, 3),
-                        "distance_m": round(dist, 3)})
-        out[uid] = lst
-    return out
-
-
-def manoeuvre_summary(res) -> dict:
-    """Longest (by distance flown) danger-mode stretch over all UAVs.
-
-    Returns
-    -------
-    summary : dict
-        ``uav``, ``t_start_s``, ``duration_s``, ``distance_m``,
-        ``ratio_rci`` (distance / R_c^i) and ``n_stretches``; ``uav`` is None
-        when no UAV entered danger mode.
-    """
-    best = {"uav": None, "t_start_s": None, "duration_s": 0.0, "distance_m": 0.0, "ratio_rci": 0.0}
-    count = 0
-    for uid, lst in danger_stretches(res).items():
-        count += len(lst)
-        for s in lst:
-            if s["distance_m"] > best["distance_m"]:
-                best = {"uav": uid, **s, "ratio_rci": round(s["distance_m"] / res.params.r_conflict_in_m, 3)}
-    best["n_stretches"] = count
-    return best
-
 
 def _uav_max(metrics: dict, key: str):
     vals = [u[key] for u in (metrics or {}).get("uav", {}).values() if u.get(key) is not None]
@@ -317,22 +206,7 @@ def summary_table_lines(rows: list, *, with_scenario: bool = True) -> list:
     return lines
 
 
-def _ranges(values: list, grid: list) -> str:
-    """Compress ``values`` (a subset of ``grid``) into runs of consecutive grid entries."""
-    idx = sorted(grid.index(v) for v in values)
-    runs, start = [], None
-    for k, i in enumerate(idx):
-        if start is None:
-            start = i
-        if k + 1 == len(idx) or idx[k + 1] != i + 1:
-            runs.append((grid[start], grid[i]))
-            start = None
-    return ", ".join(f"{a:g}" if a == b else f"{a:g}-{b:g}" for a, b in runs)
-
-
 def _comms_dict(scenario) -> dict:
-    from dataclasses import asdict
-
     return asdict(scenario.comms)
 
 
@@ -409,7 +283,6 @@ def index_markdown(rows: list, claims: dict | None, found: list, scenario_links:
     figures : list of (str, str)
         ``(caption, file name)`` shown with the claims.
     """
-    from fwca_fdm.report.claims import claims_overview_lines, claims_table_lines
 
     lines = ["# fwca-fdm report", "",
              "Emergency collision-avoidance law of the paper, every selected bundled scenario x variant x "
@@ -440,110 +313,8 @@ def index_markdown(rows: list, claims: dict | None, found: list, scenario_links:
     return "\n".join(lines)
 
 
-# --------------------------------------------------------------------------- running (I/O)
-
-def preflight(scenarios: list, models: list) -> None:
-    """Input checks the backends would make only inside a worker, made here before any run.
-
-    For the FDM: every aircraft name loads, and the FDM rate is a whole
-    multiple of the control rate (as :class:`~fwca_fdm.sim.jsbsim_backend.FdmBackend`
-    requires), so bad input exits 2 instead of becoming an ``error`` run.
-
-    Raises
-    ------
-    InputError
-        Naming the scenario file and the key.
-    """
-    if "fdm" not in models:
-        return
-    from fwca_fdm.jsbsim.aircraft import AircraftError, load_aircraft_config
-
-    for sc in scenarios:
-        where = sc.source or sc.name
-        for i, u in enumerate(sc.uavs):
-            key = f"uav[{i}].aircraft" if u.aircraft else "fdm.aircraft"
-            try:
-                load_aircraft_config(u.aircraft or sc.fdm.aircraft)
-            except AircraftError as exc:
-                raise InputError(str(exc), key=key, file=where) from None
-        steps = sc.params.control_period_s * sc.fdm.rate_hz
-        if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
-            raise InputError(f"{sc.fdm.rate_hz:g} Hz is not a whole multiple of the control rate "
-                             f"1/{sc.params.control_period_s:g} s", key="fdm.rate_hz", file=where)
-
-
-def _error_metrics(scenario, model: str, variant: str, exc: BaseException) -> dict:
-    return {"scenario": scenario.name, "model": model, "variant": variant, "status": Outcome.ERROR.value,
-            "status_reason": f"{type(exc).__name__}: {exc}".splitlines()[0], "completed": False,
-            "flown_s": None, "min_separation_m": None, "min_separation_pair": None,
-            "time_of_min_separation_s": None, "collision": None, "time_below_2rs_s": None,
-            "r_c_bound_m": None, "params": {}, "pairs": {}, "uav": {}}
-
-
-def run_one(task: tuple) -> dict:
-    """Fly one ``(scenario, model, variant_name, keep_result)`` task (runs in a worker process).
-
-    Returns
-    -------
-    record : dict
-        ``metrics``, ``manoeuvre`` and ``result`` (the RunResult when
-        ``keep_result``, else None). An exception inside the run becomes
-        status ``error`` with the message as reason.
-    """
-    from fwca_fdm.evaluation.runner import run_and_measure
-
-    scenario, model, vname, keep = task
-    try:
-        res, metrics = run_and_measure(scenario, model, get_law(vname))
-    except Exception as exc:  # noqa: BLE001 - reported, not hidden
-        return {"metrics": _error_metrics(scenario, model, vname, exc), "manoeuvre": {}, "result": None}
-    return {"metrics": metrics, "manoeuvre": manoeuvre_summary(res), "result": res if keep else None}
-
-
-def _indexed(item: tuple) -> tuple:
-    """``(i, worker(task))`` of ``(i, worker, task)``: results keep their task's place."""
-    i, worker, task = item
-    return i, worker(task)
-
-
-def run_tasks(tasks: list, *, jobs: int = 2, desc: str = "runs", worker=run_one) -> list:
-    """Run tasks on ``jobs`` processes with a progress bar; results in task order.
-
-    The campaign layer's process pool (:class:`fwca_fdm.campaign.executors.PoolExecutor`)
-    runs them: every run is deterministic, so the results equal a serial run's; workers
-    die with this process (even on ``kill -9``); on Ctrl-C or an error the queued tasks
-    are dropped and the workers killed at once.
-
-    Parameters
-    ----------
-    tasks : list
-        Picklable task arguments for ``worker``.
-    jobs : int
-        Worker processes (1: run in this process).
-    desc : str
-        Progress-bar label.
-    worker : callable
-        Top-level function of one task.
-    """
-    from tqdm import tqdm
-
-    out = [None] * len(tasks)
-    bar = tqdm(total=len(tasks), desc=desc, unit="run", disable=not sys.stderr.isatty(), file=sys.stderr,
-               leave=False)
-    executor = PoolExecutor(max(1, min(jobs, len(tasks))))
-    try:
-        for _, (i, res) in executor.run(_indexed, [(i, worker, t) for i, t in enumerate(tasks)]):
-            out[i] = res
-            bar.update(1)
-    finally:
-        bar.close()
-    return out
-
-
 def write_figures(directory: Path, variant: str, results: dict, metrics: dict, scenario_name: str) -> list:
     """Write one variant's figures; return ``(caption, file name)`` pairs."""
-    from fwca_fdm.report import plots
-
     directory = Path(directory)
     have = {m: r for m, r in results.items() if r is not None}
     if not have:
@@ -578,7 +349,7 @@ def write_compare(directory: Path, scenario, variants: list, models: list, recor
     directory : pathlib.Path
         Existing folder (the caller writes it through :func:`fwca_fdm.output.output_transaction`).
     records : dict of (str, str) -> dict
-        ``(variant, model) -> record`` from :func:`run_one`.
+        ``(variant, model) -> record`` from :func:`fwca_fdm.experiments.tasks.run_one`.
     """
     directory = Path(directory)
     fv = variants if figure_variants is None else [v for v in variants if v in figure_variants]
@@ -597,106 +368,61 @@ def write_compare(directory: Path, scenario, variants: list, models: list, recor
     return directory / "report.md"
 
 
-def compare(scenario, variants: list, models: list, out: Path, *, jobs: int = 2, acmi: bool = False,
-            force: bool = False) -> Path:
-    """Run one scenario in every model for each variant and write the compare report.
+def write_compare_output(out: Path, scenario, variants: list, models: list, records: dict, *,
+                         acmi: bool = False, force: bool = False) -> Path:
+    """Write the compare report of one scenario into ``out`` all at once (command ``compare``).
 
-    The output folder is checked before anything runs and written all at once
-    (:mod:`fwca_fdm.output`, command ``compare``). With ``acmi``, every run also
-    goes into one Tacview replay ``replay.acmi`` (objects grouped by variant/model).
+    ``records``: ``(variant, model) -> record`` of :func:`fwca_fdm.experiments.tasks.run_matrix`.
+    With ``acmi``, every run also goes into one Tacview replay ``replay.acmi`` (objects
+    grouped by variant/model).
     """
-    check_output_dir(out, "compare", force=force)
-    preflight([scenario], models)
-    tasks = [(scenario, m, v, True) for v in variants for m in models]
-    recs = run_tasks(tasks, jobs=jobs, desc=f"compare {scenario.name}")
-    records = {(t[2], t[1]): r for t, r in zip(tasks, recs)}
     with output_transaction(out, "compare", force=force) as tmp:
         write_compare(tmp, scenario, variants, models, records)
         if acmi:
-            write_acmi([r["result"] for r in recs if r["result"] is not None], tmp / "replay.acmi")
+            write_acmi([r["result"] for r in records.values() if r["result"] is not None], tmp / "replay.acmi")
     return Path(out) / "report.md"
 
 
-def build_report(scenarios: list, variants: list, models: list, out: Path, *, jobs: int = 2,
-                 figure_variants=FIGURE_VARIANTS, claims: str = "full", claim_variants=CLAIM_VARIANTS,
+def write_report(out: Path, scenarios: list, variants: list, models: list, runs: list,
+                 claim_summary: dict | None, *, figure_variants: list, claims: str, claim_variants: list,
                  force: bool = False) -> dict:
-    """The main job: every scenario x variant x model; writes ``out`` all at once.
-
-    ``out`` is checked before anything runs (:mod:`fwca_fdm.output`, command
-    ``report``); files there that the report did not write stay untouched.
+    """Write the main report into ``out`` all at once (command ``report``); return ``summary.json``'s data.
 
     Parameters
     ----------
-    scenarios : list of Scenario
-    variants, models : list of str
-    out : pathlib.Path
-        Report folder (``index.md``, ``summary.json``, ``<scenario>/report.md``).
-    jobs : int
-        Worker processes.
-    figure_variants : iterable of str
-        Variants with figures in the scenario reports (those selected; if
-        none of them is selected, every selected variant).
+    runs : list of (Scenario, str, str, dict)
+        ``(scenario, variant, model, record)`` of :func:`fwca_fdm.experiments.tasks.run_matrix`.
+    claim_summary : dict or None
+        :func:`fwca_fdm.experiments.claims.run_claims`, None when no claim was judged.
+    figure_variants, claim_variants : list of str
+        The variants with figures / whose claims were judged.
     claims : str
-        Family sizes for the paper's claims: ``"full"``, ``"small"`` (a few
-        members, for tests) or ``"off"``.
-    claim_variants : iterable of str
-        Variants whose claims are judged (those of them that are selected).
-    force : bool
-        Write into a non-empty folder that is not a report (never deleting a file).
-
-    Returns
-    -------
-    summary : dict
-        What ``summary.json`` holds.
+        The family sizes asked for (``off``, ``small``, ``full``), recorded in the summary.
     """
-    if claims not in ("off", *CLAIM_SIZES):
-        raise InputError(f"must be one of off, {', '.join(CLAIM_SIZES)}; got {claims!r}", key="claims")
-    out = check_output_dir(out, "report", force=force)
-    preflight(scenarios, models)
+    out = Path(out)
+    fv, cv = list(figure_variants), list(claim_variants)
     autopilot = out / "autopilot"
-    need_autopilot = "fdm" in models and not (autopilot / "autopilot.md").is_file()
-    if need_autopilot:
-        check_output_dir(autopilot, "autopilot", force=force)
-    fv = [v for v in variants if v in figure_variants] or list(variants)
-    tasks = [(sc, m, v, v in fv) for sc in scenarios for v in variants for m in models]
-    recs = run_tasks(tasks, jobs=jobs, desc="fwca report")
-    rows, runs = [], []
-    for t, r in zip(tasks, recs):
-        rows.append(summary_row(r["metrics"]))
-        runs.append({"metrics": r["metrics"], "manoeuvre": r["manoeuvre"]})
-    cv = [v for v in variants if v in claim_variants] if claims != "off" else []
-    claim_summary = None
-    if cv:
-        sizes = CLAIM_SIZES[claims]
-        ctasks = claim_tasks(cv, models, sizes=sizes)
-        claim_summary = summarise_claims(run_tasks(ctasks, jobs=jobs, desc="fwca report: claims",
-                                                   worker=claims_worker), cv, models, sizes=sizes)
+    rows = [summary_row(r["metrics"]) for _, _, _, r in runs]
+    runs_kept = [{"metrics": r["metrics"], "manoeuvre": r["manoeuvre"]} for _, _, _, r in runs]
     scen_by_name = {sc.name: sc for sc in scenarios}
-    found = findings_lines(runs, scen_by_name)
+    found = findings_lines(runs_kept, scen_by_name)
     summary = {"settings": {"scenarios": [sc.name for sc in scenarios], "variants": list(variants),
                             "models": list(models), "figure_variants": fv, "claims": claims,
                             "claim_variants": cv},
                "rows": rows, "claims": claim_summary, "findings": found,
-               "checks": check_counts(runs, scen_by_name),
+               "checks": check_counts(runs_kept, scen_by_name),
                "manoeuvres": [{"scenario": r["metrics"]["scenario"], "variant": r["metrics"]["variant"],
-                               "model": r["metrics"]["model"], **r["manoeuvre"]} for r in runs]}
+                               "model": r["metrics"]["model"], **r["manoeuvre"]} for r in runs_kept]}
     links = [safe_component(sc.name) for sc in scenarios]
-    if need_autopilot:
-        # its own output (command ``autopilot``), so `fwca autopilot` may refresh it later
-        from fwca_fdm.jsbsim.autopilot_design import write_autopilot_report
-
-        with output_transaction(autopilot, "autopilot", force=force) as tmp:
-            write_autopilot_report("fwca_uav", tmp)
     with output_transaction(out, "report", force=force) as tmp:
         for sc, link in zip(scenarios, links):
-            records = {(t[2], t[1]): r for t, r in zip(tasks, recs) if t[0].name == sc.name}
+            records = {(v, m): r for s, v, m, r in runs if s.name == sc.name}
             sub = tmp / link
             sub.mkdir()
             write_compare(sub, sc, variants, models, records, figure_variants=fv)
         figs = []
         if claim_summary is not None:
-            from fwca_fdm.report.plots import plot_separation_vs_angle
-            plot_separation_vs_angle(claim_summary, cv, models, tmp / "claims_separation_vs_angle.png")
+            plots.plot_separation_vs_angle(claim_summary, cv, models, tmp / "claims_separation_vs_angle.png")
             figs.append(("two-UAV family: minimum separation against crossing angle (worst and median over "
                          "offsets and arrival spreads) per variant and model", "claims_separation_vs_angle.png"))
         (tmp / "index.md").write_text(index_markdown(rows, claim_summary, found, links,

@@ -1,6 +1,5 @@
 """One simulator interface, two backends (kinematic eq. 1, JSBSim 6-DOF), behind a registry."""
 from fwca_fdm.sim.base import Backend, FlightState, Simulator, StepLog
-from fwca_fdm.sim.registry import MODELS, fdm_available, make_backend, run_scenario
+from fwca_fdm.sim.registry import MODELS, make_backend, run_scenario
 
-__all__ = ["Backend", "FlightState", "MODELS", "Simulator", "StepLog", "fdm_available", "make_backend",
-           "run_scenario"]
+__all__ = ["Backend", "FlightState", "MODELS", "Simulator", "StepLog", "make_backend", "run_scenario"]

@@ -19,6 +19,7 @@ from fwca_fdm.scenario.schema import Scenario
 from fwca_fdm.sim import batch_kinematic
 from fwca_fdm.sim.flown import flown_params
 from fwca_fdm.sim.guidance import cross_track_distance
+from fwca_fdm.sim.lockstep_fdm import lockstep_compatible, run_lockstep_fdm
 from fwca_fdm.sim.outcome import Outcome
 from fwca_fdm.sim.registry import run_scenario
 from fwca_fdm.sim.result import RunResult
@@ -154,9 +155,6 @@ def run_batch(scenarios: Sequence[Scenario], model: str, variant: Law) -> BatchR
     """
     scenarios = list(scenarios)
     if model == "fdm" and lockstep_compatible(scenarios, variant):
-        # Imported here because the JSBSim wheel is optional (as in the registry).
-        from fwca_fdm.sim.lockstep_fdm import run_lockstep_fdm
-
         return stack_summaries(run_lockstep_fdm(scenarios, variant))
     if model != "kinematic" or not scenarios or not batch_kinematic.supports_law(variant):
         return run_batch_reference(scenarios, model, variant)
@@ -177,23 +175,3 @@ def run_batch(scenarios: Sequence[Scenario], model: str, variant: Law) -> BatchR
     if rest:
         parts.append((np.array(rest), run_batch_reference([scenarios[i] for i in rest], model, variant)))
     return _concat_in_order(parts, len(scenarios))
-
-
-def lockstep_compatible(scenarios: Sequence[Scenario], variant: Law) -> bool:
-    """True when a chunk can fly in lockstep: same UAV count and same law parameters.
-
-    Durations, FDM rates, aircraft and the in-process broadcast model may differ per encounter;
-    MPC guidance, the UDP agents and realism with navigation fly the reference path (the chunk runs
-    L1, in process, on true states).
-    """
-    if not scenarios:
-        return False
-    n = scenarios[0].n
-    params = flown_params(scenarios[0], variant)
-    return all(sc.n == n and sc.in_process_l1
-               and not _navigation_on(sc) and flown_params(sc, variant) == params for sc in scenarios)
-
-
-def _navigation_on(scenario: Scenario) -> bool:
-    """True when the FDM's law input is a navigation estimate (the chunk feeds the law true states)."""
-    return scenario.fdm.realism != "ideal" and "navigation" in scenario.fdm.realism_effects

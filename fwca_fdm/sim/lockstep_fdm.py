@@ -22,7 +22,6 @@ import numpy as np
 
 from fwca_fdm.law.interface import Law as Variant
 from fwca_fdm.scenario.schema import Scenario
-from fwca_fdm.sim.batch import lockstep_compatible
 from fwca_fdm.sim.comms import Broadcast
 from fwca_fdm.sim.flown import flown_params
 from fwca_fdm.sim.guidance import PathSet, advance_segments, l1_command
@@ -34,6 +33,26 @@ from fwca_fdm.sim.jsbsim_backend import (
 )
 from fwca_fdm.sim.outcome import Outcome
 from fwca_fdm.sim.streaming import PairMinima, PathDeviation, fine_time_s
+
+
+def lockstep_compatible(scenarios: Sequence[Scenario], variant: Variant) -> bool:
+    """True when a chunk can fly in lockstep: same UAV count and same law parameters.
+
+    Durations, FDM rates, aircraft and the in-process broadcast model may differ per encounter;
+    MPC guidance, the UDP agents and realism with navigation fly the reference path (the chunk runs
+    L1, in process, on true states).
+    """
+    if not scenarios:
+        return False
+    n = scenarios[0].n
+    params = flown_params(scenarios[0], variant)
+    return all(sc.n == n and sc.in_process_l1
+               and not _navigation_on(sc) and flown_params(sc, variant) == params for sc in scenarios)
+
+
+def _navigation_on(scenario: Scenario) -> bool:
+    """True when the FDM's law input is a navigation estimate (the chunk feeds the law true states)."""
+    return scenario.fdm.realism != "ideal" and "navigation" in scenario.fdm.realism_effects
 
 
 class LockstepFdmChunk:

@@ -11,6 +11,7 @@ from fwca_fdm.scenario import bounds as B
 from fwca_fdm.scenario.schema import Scenario
 from fwca_fdm.sim.base import Backend, Simulator
 from fwca_fdm.sim.flown import flown_params
+from fwca_fdm.sim.jsbsim_backend import FdmBackend
 from fwca_fdm.sim.kinematic import KinematicBackend
 from fwca_fdm.sim.result import RunResult
 
@@ -18,21 +19,8 @@ from fwca_fdm.sim.result import RunResult
 MODELS: tuple = ("kinematic", "fdm")
 
 
-def fdm_available() -> bool:
-    """True when the JSBSim backend (and the jsbsim wheel) can be imported."""
-    try:
-        import fwca_fdm.sim.jsbsim_backend  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
 def make_backend(model: str, scenario: Scenario, variant: Law) -> Backend:
-    """Backend by model name (one of :data:`MODELS`).
-
-    The JSBSim backend is imported only when asked for, so the kinematic model
-    works on a machine without the jsbsim wheel (not to dodge an import cycle).
-    """
+    """Backend by model name (one of :data:`MODELS`)."""
     params = flown_params(scenario, variant)
     # the parse may have left the stored-log and FDM bounds to the run (a dense-path scenario);
     # this path keeps every sample, so check them before anything is built
@@ -41,7 +29,6 @@ def make_backend(model: str, scenario: Scenario, variant: Law) -> Backend:
     if model == "kinematic":
         return KinematicBackend(scenario.positions_m(), scenario.headings_rad(), scenario.speeds_mps())
     if model == "fdm":
-        from fwca_fdm.sim.jsbsim_backend import FdmBackend
         return FdmBackend(scenario, params)
     raise InputError(f"unknown model {model!r} (known: {', '.join(MODELS)})", key="model")
 
