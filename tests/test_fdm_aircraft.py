@@ -8,14 +8,10 @@ import numpy as np
 import pytest
 
 from fwca_fdm.jsbsim import properties as P
-from fwca_fdm.jsbsim.aircraft import (
-    AircraftError,
-    GeodeticFrame,
-    JSBSimAircraft,
-    Turbulence,
-    load_aircraft_config,
-)
+from fwca_fdm.jsbsim.aircraft import JSBSimAircraft
 from fwca_fdm.jsbsim.autopilot_design import simulate_step_reversal, step_metrics
+from fwca_fdm.jsbsim.config import AircraftError, Turbulence, load_aircraft_config
+from fwca_fdm.jsbsim.frames import GeodeticFrame
 from fwca_fdm.resources import aircraft_dir
 
 #: every test here is a JSBSim test

@@ -13,13 +13,10 @@ from conftest import straight_uav
 from fwca_fdm.errors import InputError
 from fwca_fdm.evaluation.metrics import compute_metrics
 from fwca_fdm.jsbsim import properties as P
-from fwca_fdm.jsbsim.aircraft import (
-    AircraftError,
-    GeodeticFrame,
-    JSBSimAircraft,
-    load_aircraft_config,
-)
+from fwca_fdm.jsbsim.aircraft import JSBSimAircraft
 from fwca_fdm.jsbsim.autopilot_design import simulate_step_reversal
+from fwca_fdm.jsbsim.config import AircraftError, load_aircraft_config
+from fwca_fdm.jsbsim.frames import GeodeticFrame
 from fwca_fdm.jsbsim.realism import (
     SENSOR_CHANNELS,
     ActuatorSpec,

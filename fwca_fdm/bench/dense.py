@@ -90,7 +90,7 @@ def bluesky_compare(n: int, seed: int, impl: str = "python", repeats: int = 3) -
     """
     from scipy.spatial import cKDTree
 
-    from fwca_fdm.jsbsim.aircraft import GeodeticFrame
+    from fwca_fdm.jsbsim.frames import GeodeticFrame
     from fwca_fdm.law.params import LawParams
     from fwca_fdm.scenario.dense import dense_scenario
     from fwca_fdm.scenario.schema import parse_scenario

@@ -14,7 +14,7 @@ from fwca_fdm.campaign.executors import PoolExecutor
 from fwca_fdm.errors import InputError
 from fwca_fdm.evaluation.manoeuvre import manoeuvre_summary
 from fwca_fdm.evaluation.runner import run_and_measure
-from fwca_fdm.jsbsim.aircraft import AircraftError, load_aircraft_config
+from fwca_fdm.jsbsim.config import AircraftError, load_aircraft_config
 from fwca_fdm.law.registry import get_law
 from fwca_fdm.sim.outcome import Outcome
 

@@ -30,17 +30,12 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from fwca_fdm.jsbsim import properties as P
-from fwca_fdm.jsbsim.aircraft import (
-    FT_M,
-    G_MPS2,
-    AircraftConfig,
-    GeodeticFrame,
-    JSBSimAircraft,
-    load_aircraft_config,
-    new_fdm_with_realism,
-    trim_level,
-)
+from fwca_fdm.jsbsim.aircraft import JSBSimAircraft
+from fwca_fdm.jsbsim.config import AircraftConfig, load_aircraft_config
+from fwca_fdm.jsbsim.frames import FT_M, G_MPS2, GeodeticFrame
+from fwca_fdm.jsbsim.model_files import new_fdm_with_realism
 from fwca_fdm.jsbsim.realism import Realism, realism_for
+from fwca_fdm.jsbsim.trim import trim_level
 
 CONTROL_PERIOD_S = 0.1
 FDM_RATE_HZ = 120.0

@@ -12,15 +12,9 @@ from __future__ import annotations
 import time
 
 from fwca_fdm.jsbsim import properties as P
-from fwca_fdm.jsbsim.aircraft import (
-    _model_root,
-    apply_gains,
-    arm_autopilot,
-    load_aircraft_config,
-    make_model_copy,
-    new_fdm,
-    trim_level,
-)
+from fwca_fdm.jsbsim.config import load_aircraft_config
+from fwca_fdm.jsbsim.model_files import _model_root, make_model_copy, new_fdm
+from fwca_fdm.jsbsim.trim import apply_gains, arm_autopilot, trim_level
 
 _STEPS_PER_COMMAND = 12
 
@@ -90,7 +84,8 @@ def bench_autopilot(aircraft: str, n_steps: int, *, clock=time.perf_counter) -> 
 
 def bench_harness(aircraft: str, n_steps: int) -> float:
     """Steps/s through :class:`JSBSimAircraft` (command, run_steps(12), state())."""
-    from fwca_fdm.jsbsim.aircraft import GeodeticFrame, JSBSimAircraft
+    from fwca_fdm.jsbsim.aircraft import JSBSimAircraft
+    from fwca_fdm.jsbsim.frames import GeodeticFrame
 
     config = load_aircraft_config(aircraft)
     ac = JSBSimAircraft(config, GeodeticFrame(), north_m=0.0, east_m=0.0, altitude_m=config.cruise_altitude_m,

@@ -301,7 +301,7 @@ def realism_for(config, level: str, effects=REALISM_EFFECTS) -> Realism:
 
     Parameters
     ----------
-    config : fwca_fdm.jsbsim.aircraft.AircraftConfig
+    config : fwca_fdm.jsbsim.config.AircraftConfig
     level : str
         One of :data:`REALISM_LEVELS`.
     effects : iterable of str

@@ -15,13 +15,9 @@ import math
 import numpy as np
 
 from fwca_fdm.errors import InputError
-from fwca_fdm.jsbsim.aircraft import (
-    AircraftError,
-    GeodeticFrame,
-    JSBSimAircraft,
-    Turbulence,
-    load_aircraft_config,
-)
+from fwca_fdm.jsbsim.aircraft import JSBSimAircraft
+from fwca_fdm.jsbsim.config import AircraftError, Turbulence, load_aircraft_config
+from fwca_fdm.jsbsim.frames import GeodeticFrame
 from fwca_fdm.jsbsim.realism import RealismError, realism_for
 from fwca_fdm.law.params import LawParams
 from fwca_fdm.scenario.schema import Scenario
