@@ -14,7 +14,7 @@ import pytest
 from fwca_fdm.evaluation.metrics import check_expectations, check_validation
 from fwca_fdm.evaluation.runner import run_and_measure
 from fwca_fdm.law.variants import get_variant
-from fwca_fdm.scenario.schema import bundled_scenarios, load_scenario
+from fwca_fdm.scenario.files import bundled_scenarios, load_scenario
 
 
 def _cases():

@@ -16,7 +16,8 @@ from fwca_fdm.cli.main import main
 from fwca_fdm.evaluation.acmi import FRAME_S, G_MPS2, _escape, write_acmi
 from fwca_fdm.jsbsim.frames import GeodeticFrame
 from fwca_fdm.law.registry import get_law
-from fwca_fdm.scenario.schema import load_scenario, parse_scenario
+from fwca_fdm.scenario.files import load_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim import run_scenario
 from fwca_fdm.sim.batch import summarise_run
 

@@ -10,10 +10,11 @@ from conftest import straight_uav
 
 from fwca_fdm.cli.main import main
 from fwca_fdm.errors import InputError
-from fwca_fdm.law.variants import get_variant
 from fwca_fdm.experiments.agents import COMPARED, arrays_equal
+from fwca_fdm.law.variants import get_variant
+from fwca_fdm.scenario.files import load_scenario
 from fwca_fdm.scenario.overrides import override, shortened
-from fwca_fdm.scenario.schema import load_scenario, parse_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim import agents as agents_mod
 from fwca_fdm.sim.agents import AgentError, AgentNetwork
 from fwca_fdm.sim.base import Simulator
@@ -351,8 +352,8 @@ def test_ctrl_c_ends_a_realtime_cli_run_promptly(tmp_path):
 def test_udp_transport_refuses_a_baseline_law():
     from fwca_fdm.errors import InputError
     from fwca_fdm.law.registry import get_law
+    from fwca_fdm.scenario.files import load_scenario
     from fwca_fdm.scenario.overrides import override
-    from fwca_fdm.scenario.schema import load_scenario
     from fwca_fdm.sim import run_scenario
 
     sc = override(load_scenario("crossing_90"), transport="udp")

@@ -16,8 +16,9 @@ from fwca_fdm.law.baselines.vo import candidate_fractions, predicted_miss
 from fwca_fdm.law.geometry import heading_vector
 from fwca_fdm.law.params import LawParams
 from fwca_fdm.law.registry import get_law
+from fwca_fdm.scenario.files import load_scenario
 from fwca_fdm.scenario.judge import Judge
-from fwca_fdm.scenario.schema import load_scenario, parse_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim import run_scenario
 from fwca_fdm.sim.batch import run_batch
 

@@ -7,8 +7,8 @@ from fwca_fdm.errors import InputError
 from fwca_fdm.evaluation.runner import run_and_measure
 from fwca_fdm.law.params import LawParams
 from fwca_fdm.law.variants import get_variant
+from fwca_fdm.scenario.files import load_scenario
 from fwca_fdm.scenario.judge import Judge
-from fwca_fdm.scenario.schema import load_scenario
 from fwca_fdm.sim.batch import run_batch
 from fwca_fdm.sim.outcome import Outcome
 

@@ -8,7 +8,8 @@ from fwca_fdm.campaign.config import parse_campaign
 from fwca_fdm.campaign.encounters import sample_chunk, to_scenarios
 from fwca_fdm.law.registry import get_law
 from fwca_fdm.law.variants import get_variant
-from fwca_fdm.scenario.schema import CommsConfig, load_scenario
+from fwca_fdm.scenario.files import load_scenario
+from fwca_fdm.scenario.spec import CommsConfig
 from fwca_fdm.sim import batch
 from fwca_fdm.sim.batch import run_batch, run_batch_reference
 from fwca_fdm.sim.batch_kinematic import KinematicChunk, fly_chunk
@@ -93,7 +94,7 @@ def test_non_finite_state_is_a_failed_run():
 
 def _wandering(seed: int):
     """Three UAVs on random 5-waypoint polylines: separations fall, rise and fall again."""
-    from fwca_fdm.scenario.schema import parse_scenario
+    from fwca_fdm.scenario.parse import parse_scenario
 
     rng = np.random.default_rng(seed)
     uavs = []
@@ -203,7 +204,7 @@ def test_dense_path_refuses_a_baseline():
     from fwca_fdm.errors import InputError
     from fwca_fdm.law.registry import get_law
     from fwca_fdm.scenario.dense import dense_scenario
-    from fwca_fdm.scenario.schema import parse_scenario
+    from fwca_fdm.scenario.parse import parse_scenario
     from fwca_fdm.sim.dense import DenseSimulator
 
     sc = parse_scenario(dense_scenario(300, seed=0, duration_s=5.0))

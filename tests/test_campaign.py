@@ -465,6 +465,7 @@ def test_cli_writes_summary_report_and_json(tmp_path, capsys):
     assert "combined" in (out / "report.md").read_text()
 
 
+@pytest.mark.fdm
 def test_failed_run_is_a_row_not_a_crash():
     cfg = small(encounters=2, chunk=2)
     scs = to_scenarios(cfg, sample_chunk(cfg, 0).take(2))

@@ -14,7 +14,8 @@ from fwca_fdm.law.params import LawParams
 from fwca_fdm.law.sparse import SparseLawState, decide_sparse, directed_pairs
 from fwca_fdm.law.variants import VARIANTS, get_variant
 from fwca_fdm.scenario.dense import DENSE_MAX_UAVS, dense_scenario, write_dense
-from fwca_fdm.scenario.schema import load_scenario, parse_scenario
+from fwca_fdm.scenario.files import load_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim.batch import summarise_run
 from fwca_fdm.sim.dense import (
     DENSE_AUTO_N,
@@ -204,7 +205,7 @@ def test_dense_log_decimation_and_off(packed):
 def test_dense_rejects_imperfect_comms_and_bad_log(packed):
     from dataclasses import replace
 
-    from fwca_fdm.scenario.schema import CommsConfig
+    from fwca_fdm.scenario.spec import CommsConfig
 
     with pytest.raises(InputError, match="comms"):
         DenseSimulator(replace(packed, comms=CommsConfig(latency_s=0.2)), get_variant("paper"))

@@ -6,7 +6,8 @@ import pytest
 
 from fwca_fdm.cli.main import main
 from fwca_fdm.errors import InputError
-from fwca_fdm.scenario.schema import load_scenario, parse_scenario
+from fwca_fdm.scenario.files import load_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim.dense import DENSE_AUTO_N
 
 

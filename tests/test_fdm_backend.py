@@ -10,7 +10,7 @@ from conftest import straight_uav
 from fwca_fdm.errors import InputError
 from fwca_fdm.evaluation.metrics import compute_metrics
 from fwca_fdm.law.variants import VARIANTS
-from fwca_fdm.scenario.schema import parse_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim import run_scenario
 from fwca_fdm.sim.outcome import Outcome
 

@@ -21,7 +21,7 @@ from fwca_fdm.law.decide import (
 from fwca_fdm.law.geometry import bearing, cpa_distance, gamma, heading_vector, wrap_pi
 from fwca_fdm.law.params import LawParams
 from fwca_fdm.law.variants import VARIANTS, MultiRule
-from fwca_fdm.scenario.schema import CommsConfig
+from fwca_fdm.scenario.spec import CommsConfig
 from fwca_fdm.sim.comms import Broadcast
 
 P = LawParams()
@@ -194,7 +194,7 @@ def test_stacked_variants_are_combined_plus_one_change():
 @pytest.mark.fdm
 def test_fdm_fine_log_within_a_millimetre_of_the_fdm_steps():
     """Catches: replacing the Hermite interpolation of the FDM fine log by linear (chord sagitta 1.4 cm)."""
-    from fwca_fdm.scenario.schema import parse_scenario
+    from fwca_fdm.scenario.parse import parse_scenario
     from fwca_fdm.sim.jsbsim_backend import FdmBackend
 
     sc = parse_scenario({"duration_s": 10.0, "uav": [{"id": "A", "position_m": [0.0, 0.0], "heading_deg": 0.0,

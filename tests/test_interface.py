@@ -8,6 +8,7 @@ import pytest
 from conftest import straight_uav
 
 from fwca_fdm.cli.main import main
+from fwca_fdm.cli.pipeline import compare, resolve_variants
 from fwca_fdm.errors import InputError
 from fwca_fdm.law.decide import LawState, decide
 from fwca_fdm.law.geometry import heading_vector
@@ -21,8 +22,8 @@ from fwca_fdm.report.baselines import (
     comparison_laws,
     comparison_lines,
 )
-from fwca_fdm.cli.pipeline import compare, resolve_variants
-from fwca_fdm.scenario.schema import load_scenario, parse_scenario
+from fwca_fdm.scenario.files import load_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim import run_scenario
 
 P = LawParams()

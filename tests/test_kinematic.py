@@ -9,7 +9,8 @@ from conftest import straight_uav
 from fwca_fdm.evaluation.metrics import compute_metrics
 from fwca_fdm.law.geometry import cpa_distance, heading_vector
 from fwca_fdm.law.variants import VARIANTS
-from fwca_fdm.scenario.schema import CommsConfig, parse_scenario
+from fwca_fdm.scenario.parse import parse_scenario
+from fwca_fdm.scenario.spec import CommsConfig
 from fwca_fdm.sim import run_scenario
 from fwca_fdm.sim.comms import Broadcast
 from fwca_fdm.sim.kinematic import KinematicBackend

@@ -4,7 +4,7 @@ import pytest
 
 from fwca_fdm.law.variants import get_variant
 from fwca_fdm.scenario.generate import random_encounter
-from fwca_fdm.scenario.schema import parse_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim.batch import (
     BatchResult,
     lockstep_compatible,

@@ -9,7 +9,8 @@ from conftest import straight_uav
 from fwca_fdm.errors import InputError
 from fwca_fdm.evaluation.metrics import compute_metrics
 from fwca_fdm.law.variants import get_variant
-from fwca_fdm.scenario.schema import MpcConfig, parse_scenario
+from fwca_fdm.scenario.parse import parse_scenario
+from fwca_fdm.scenario.spec import MpcConfig
 from fwca_fdm.sim.guidance import cross_track_distance
 from fwca_fdm.sim.kinematic import arc_displacement
 from fwca_fdm.sim.mpc import NeighbourPlan, PathMpc

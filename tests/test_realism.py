@@ -27,9 +27,11 @@ from fwca_fdm.jsbsim.realism import (
     quantizer_step,
     realism_for,
 )
+from fwca_fdm.jsbsim.realism import REALISM_EFFECTS
 from fwca_fdm.law.variants import VARIANTS
 from fwca_fdm.resources import aircraft_dir
-from fwca_fdm.scenario.schema import REALISM_EFFECTS, load_scenario, parse_scenario
+from fwca_fdm.scenario.files import load_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim import run_scenario
 from fwca_fdm.sim.base import FlightState, Simulator
 from fwca_fdm.sim.kinematic import KinematicBackend

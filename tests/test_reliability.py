@@ -30,7 +30,8 @@ from fwca_fdm.output import (
     output_transaction,
     safe_component,
 )
-from fwca_fdm.scenario.schema import load_scenario, parse_scenario
+from fwca_fdm.scenario.files import load_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim import run_scenario
 from fwca_fdm.sim.outcome import Outcome
 from fwca_fdm.sim.result import dumps_strict
@@ -403,7 +404,7 @@ def test_dev_zero_fifo_and_huge_files_are_rejected_fast(tmp_path):
 
 
 def test_bundled_scenarios_are_inside_the_bounds():
-    from fwca_fdm.scenario.schema import bundled_scenarios
+    from fwca_fdm.scenario.files import bundled_scenarios
 
     assert len(bundled_scenarios()) >= 7
     for p in bundled_scenarios():
@@ -423,7 +424,7 @@ def test_non_finite_kinematic_state_is_a_failed_run_with_strict_json(good, monke
     assert m["status"] == "non_finite" and not m["completed"]
     json.loads(dumps_strict(m))
     assert summary_lines(m, bad)
-    monkeypatch.setattr("fwca_fdm.scenario.schema.load_scenario", lambda spec, **kw: bad)
+    monkeypatch.setattr("fwca_fdm.scenario.files.load_scenario", lambda spec, **kw: bad)
     for extra in ((), ("--json",)):
         rc, out, err = cli("run", str(good), "--out", str(tmp_path / f"o{len(extra)}"), *extra)
         assert rc == 0, err

@@ -7,13 +7,13 @@ import sys
 import numpy as np
 import pytest
 
+from fwca_fdm.cli import pipeline
+from fwca_fdm.evaluation import manoeuvre
 from fwca_fdm.evaluation.metrics import compute_metrics
 from fwca_fdm.evaluation.runner import run_and_measure
 from fwca_fdm.law.variants import get_variant
-from fwca_fdm.cli import pipeline
-from fwca_fdm.evaluation import manoeuvre
 from fwca_fdm.report import build as report
-from fwca_fdm.scenario.schema import load_scenario
+from fwca_fdm.scenario.files import load_scenario
 from fwca_fdm.sim.outcome import Outcome
 
 SCENARIOS = ["paper_two_uav", "paper_three_uav"]

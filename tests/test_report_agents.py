@@ -7,8 +7,9 @@ import pytest
 from fwca_fdm.cli.main import main
 from fwca_fdm.experiments.agents import rejoin_stats
 from fwca_fdm.law.variants import get_variant
+from fwca_fdm.scenario.files import load_scenario
 from fwca_fdm.scenario.overrides import override, shortened
-from fwca_fdm.scenario.schema import load_scenario, parse_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim.registry import run_scenario
 
 

@@ -7,11 +7,11 @@ import sys
 
 import pytest
 
-from fwca_fdm.errors import InputError
 from fwca_fdm.cli.pipeline import run_sensitivity
+from fwca_fdm.errors import InputError
 from fwca_fdm.experiments.sensitivity import configurations, default_variants, summarise
+from fwca_fdm.jsbsim.realism import REALISM_EFFECTS
 from fwca_fdm.report.sensitivity import plot_tornado
-from fwca_fdm.scenario.schema import REALISM_EFFECTS
 
 
 def _rec(s, v, model, config, sep, failed=False):

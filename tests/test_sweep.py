@@ -6,11 +6,11 @@ import sys
 import numpy as np
 import pytest
 
-from fwca_fdm.law.params import LawParams
 from fwca_fdm.cli.pipeline import run_sweep
 from fwca_fdm.experiments.sweep import grid
+from fwca_fdm.law.params import LawParams
 from fwca_fdm.scenario.families import encounter_dict, encounter_geometry
-from fwca_fdm.scenario.schema import parse_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 
 
 def _straight_cpa(g, params):

@@ -23,7 +23,9 @@ from fwca_fdm.law.params import LawParams, r_conflict_closing_lag_bound_m
 from fwca_fdm.law.variants import VARIANTS, get_variant
 from fwca_fdm.report import claims as R
 from fwca_fdm.scenario import families as F
-from fwca_fdm.scenario.schema import ValidationConfig, load_scenario, parse_scenario
+from fwca_fdm.scenario.files import load_scenario
+from fwca_fdm.scenario.parse import parse_scenario
+from fwca_fdm.scenario.spec import ValidationConfig
 from fwca_fdm.sim import run_scenario
 
 T = 0.1
@@ -71,8 +73,8 @@ def test_mean_delay_of_a_first_order_step_is_tau():
 
 @pytest.mark.fdm
 def test_lag_estimate_against_the_autopilots_own_step_response():
-    from fwca_fdm.jsbsim.config import load_aircraft_config
     from fwca_fdm.jsbsim.autopilot_design import simulate_step_reversal, step_metrics
+    from fwca_fdm.jsbsim.config import load_aircraft_config
     from fwca_fdm.jsbsim.lag import measured_heading_lag_s
 
     log = simulate_step_reversal(load_aircraft_config("fwca_uav"), hold_s=6.0)

@@ -34,7 +34,7 @@ def dense_run(n: int, duration_s: float, seed: int, variant: str = "combined") -
     """Fly one dense scenario of ``n`` UAVs; step-time medians (ms) and memory (MB)."""
     from fwca_fdm.law.registry import get_law as get_variant
     from fwca_fdm.scenario.dense import dense_scenario
-    from fwca_fdm.scenario.schema import parse_scenario
+    from fwca_fdm.scenario.parse import parse_scenario
     from fwca_fdm.sim.dense import DenseSimulator
 
     sc = parse_scenario(dense_scenario(n, seed=seed, duration_s=duration_s), dense=True)
@@ -93,7 +93,7 @@ def bluesky_compare(n: int, seed: int, impl: str = "python", repeats: int = 3) -
     from fwca_fdm.jsbsim.frames import GeodeticFrame
     from fwca_fdm.law.params import LawParams
     from fwca_fdm.scenario.dense import dense_scenario
-    from fwca_fdm.scenario.schema import parse_scenario
+    from fwca_fdm.scenario.parse import parse_scenario
 
     try:
         with contextlib.redirect_stdout(io.StringIO()):  # BlueSky prints its plugin chatter on import

@@ -65,7 +65,7 @@ def bench_single_scenario(scenario_name: str = "paper_three_uav", variant: str =
     Set-up (load and trim) is excluded: only :meth:`Simulator.run` is timed.
     """
     from fwca_fdm.law.registry import get_law as get_variant
-    from fwca_fdm.scenario.schema import load_scenario
+    from fwca_fdm.scenario.files import load_scenario
     from fwca_fdm.sim.base import Simulator
     from fwca_fdm.sim.jsbsim_backend import FdmBackend
 
@@ -86,7 +86,7 @@ def bench_fdm_chunk(n_encounters: int = 40, duration_s: float = 20.0, variant: s
     """Aircraft-steps/s of a lockstep chunk of two-UAV FDM encounters (set-up excluded)."""
     from fwca_fdm.law.registry import get_law as get_variant
     from fwca_fdm.scenario.generate import random_encounter
-    from fwca_fdm.scenario.schema import parse_scenario
+    from fwca_fdm.scenario.parse import parse_scenario
     from fwca_fdm.sim.lockstep_fdm import LockstepFdmChunk
 
     rng = np.random.default_rng(seed)
@@ -157,7 +157,7 @@ def kinematic_part(*, budget_s: float = 20.0, max_encounters: int = 4096, durati
     """
     from fwca_fdm.law.registry import get_law as get_variant
     from fwca_fdm.scenario.generate import random_encounter
-    from fwca_fdm.scenario.schema import parse_scenario
+    from fwca_fdm.scenario.parse import parse_scenario
     from fwca_fdm.sim.batch import run_batch
 
     rng = np.random.default_rng(seed)

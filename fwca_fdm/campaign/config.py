@@ -21,12 +21,8 @@ from fwca_fdm.law.params import LawParams
 from fwca_fdm.law.registry import LAWS
 from fwca_fdm.resources import campaigns_dir
 from fwca_fdm.scenario.judge import Judge
-from fwca_fdm.scenario.schema import (
-    CommsConfig,
-    FdmConfig,
-    GuidanceConfig,
-    parse_scenario,
-)
+from fwca_fdm.scenario.parse import parse_scenario
+from fwca_fdm.scenario.spec import CommsConfig, FdmConfig, GuidanceConfig
 from fwca_fdm.sim.registry import MODELS
 
 #: variant flown on every encounter as the nominal (unmitigated) run

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fwca_fdm.campaign.config import CampaignConfig, EncounterConfig
-from fwca_fdm.scenario.schema import Scenario, UavSpec
+from fwca_fdm.scenario.spec import Scenario, UavSpec
 
 #: extra reference path beyond the flight (the last segment is extended anyway)
 _PATH_MARGIN_S = 60.0
@@ -185,7 +185,7 @@ def encounter_seed(config: CampaignConfig, index: int) -> int:
 
 
 def to_scenarios(config: CampaignConfig, enc: Encounters) -> list:
-    """One :class:`~fwca_fdm.scenario.schema.Scenario` per encounter (straight reference paths)."""
+    """One :class:`~fwca_fdm.scenario.spec.Scenario` per encounter (straight reference paths)."""
     end = enc.path_end_m(config.duration_s)
     alt = config.encounter.altitude_m
     out = []

@@ -30,7 +30,7 @@ def cmd_run(args) -> int:
     from fwca_fdm.evaluation.runner import run_and_measure, summary_lines, write_run
     from fwca_fdm.law.registry import get_law
     from fwca_fdm.output import check_output_dir, safe_component
-    from fwca_fdm.scenario.schema import load_scenario
+    from fwca_fdm.scenario.files import load_scenario
 
     scenario = load_scenario(args.scenario, dense=args.dense)
     if args.transport or args.clock or args.guidance:
@@ -83,7 +83,7 @@ def cmd_run(args) -> int:
 
 def cmd_list(args) -> int:
     from fwca_fdm.law.registry import LAWS, laws_of_kind
-    from fwca_fdm.scenario.schema import bundled_scenarios, load_scenario
+    from fwca_fdm.scenario.files import bundled_scenarios, load_scenario
 
     print("Bundled scenarios:")
     for path in bundled_scenarios():
@@ -113,8 +113,8 @@ def cmd_generate(args) -> int:
 
 
 def cmd_autopilot(args) -> int:
-    from fwca_fdm.jsbsim.config import AircraftError
     from fwca_fdm.jsbsim.autopilot_design import write_autopilot_report
+    from fwca_fdm.jsbsim.config import AircraftError
     from fwca_fdm.output import check_output_dir, output_transaction
 
     out = Path(args.out)

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from fwca_fdm.jsbsim.frames import GeodeticFrame
-from fwca_fdm.scenario.schema import FdmConfig
+from fwca_fdm.scenario.spec import FdmConfig
 from fwca_fdm.sim.batch import summarise_run
 from fwca_fdm.sim.result import RunResult
 

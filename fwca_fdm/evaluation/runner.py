@@ -12,7 +12,7 @@ from fwca_fdm.evaluation.metrics import (
 from fwca_fdm.law.interface import Law
 from fwca_fdm.law.registry import LAWS
 from fwca_fdm.output import output_transaction
-from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.scenario.spec import Scenario
 from fwca_fdm.sim import run_scenario
 from fwca_fdm.sim.result import RunResult, write_json
 

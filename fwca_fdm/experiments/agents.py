@@ -16,8 +16,8 @@ from tqdm import tqdm
 
 from fwca_fdm.evaluation.metrics import compute_metrics
 from fwca_fdm.law.variants import get_variant
+from fwca_fdm.scenario.files import bundled_scenarios, load_scenario
 from fwca_fdm.scenario.overrides import override, shortened
-from fwca_fdm.scenario.schema import bundled_scenarios, load_scenario
 from fwca_fdm.sim.agents import LISTEN_FRACTION
 from fwca_fdm.sim.base import Simulator
 from fwca_fdm.sim.guidance import cross_track_distance

@@ -28,7 +28,7 @@ from fwca_fdm.scenario.families import (
     unavoided_min_cpa_m,
 )
 from fwca_fdm.scenario.judge import Judge
-from fwca_fdm.scenario.schema import parse_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim.batch import run_batch
 from fwca_fdm.sim.outcome import Outcome
 

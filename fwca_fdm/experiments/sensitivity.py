@@ -2,7 +2,7 @@
 
 For every scenario (the bundled ones and a small encounter envelope) and law
 variant, the FDM is flown ideal, with each realism effect
-(:data:`~fwca_fdm.scenario.schema.REALISM_EFFECTS`) alone at one level, and
+(:data:`~fwca_fdm.jsbsim.realism.REALISM_EFFECTS`) alone at one level, and
 with all of them; the kinematic model is flown once as the paper's
 reference. The shift of an effect is ``min_sep(effect) - min_sep(ideal FDM)``
 per scenario; the FDM-kinematic gap is ``min_sep(kinematic) - min_sep(FDM)``,
@@ -20,10 +20,12 @@ import numpy as np
 from fwca_fdm.errors import InputError
 from fwca_fdm.evaluation.runner import run_and_measure
 from fwca_fdm.experiments import tasks as _tasks
+from fwca_fdm.jsbsim.realism import REALISM_EFFECTS, REALISM_LEVELS
 from fwca_fdm.law.registry import get_law
 from fwca_fdm.law.variants import VARIANTS
 from fwca_fdm.scenario.families import encounter_dict
-from fwca_fdm.scenario.schema import REALISM_EFFECTS, REALISM_LEVELS, bundled_scenarios, load_scenario, parse_scenario
+from fwca_fdm.scenario.files import bundled_scenarios, load_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim.outcome import Outcome
 
 DEFAULT_ENVELOPE_ANGLES_DEG = (60.0, 120.0, 180.0)

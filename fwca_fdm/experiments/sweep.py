@@ -20,7 +20,7 @@ from fwca_fdm.law.params import LawParams
 from fwca_fdm.law.registry import get_law
 from fwca_fdm.scenario.families import encounter_dict
 from fwca_fdm.scenario.judge import Judge
-from fwca_fdm.scenario.schema import parse_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim.outcome import Outcome
 
 DEFAULT_VARIANTS = ("paper", "combined")

@@ -16,7 +16,7 @@ from scipy.spatial import cKDTree
 from fwca_fdm.errors import InputError
 from fwca_fdm.law.params import LawParams
 from fwca_fdm.output import output_transaction
-from fwca_fdm.scenario.schema import parse_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.scenario.tomlw import dumps
 
 #: Largest UAV count ``fwca generate --dense`` accepts (work and file size are bounded before starting).

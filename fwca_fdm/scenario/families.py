@@ -1,6 +1,6 @@
 """Generated encounter families: the sweep's two-UAV cell and the claims' two- and three-UAV families.
 
-Each generator returns scenario dicts for :func:`fwca_fdm.scenario.schema.parse_scenario`.
+Each generator returns scenario dicts for :func:`fwca_fdm.scenario.parse.parse_scenario`.
 The claims' families (``docs/claims.md``): the paper gives no coordinates for Fig. 4 and
 Fig. 5, so each claim is judged over a documented family of reconstructions.
 """
@@ -56,7 +56,7 @@ def encounter_geometry(angle_deg: float, offset_m: float, speed_ratio: float, pa
 
 def encounter_dict(angle_deg: float, offset_m: float, speed_ratio: float = 1.0, *,
                    params: LawParams | None = None, recovery_s: float = 40.0) -> dict | None:
-    """Scenario dict (for :func:`~fwca_fdm.scenario.schema.parse_scenario`) of one encounter, or None."""
+    """Scenario dict (for :func:`~fwca_fdm.scenario.parse.parse_scenario`) of one encounter, or None."""
     params = LawParams() if params is None else params
     g = encounter_geometry(angle_deg, offset_m, speed_ratio, params)
     if g is None:

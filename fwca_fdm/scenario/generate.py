@@ -9,7 +9,7 @@ import numpy as np
 from fwca_fdm.errors import InputError
 from fwca_fdm.law.params import LawParams
 from fwca_fdm.output import check_output_dir, output_transaction
-from fwca_fdm.scenario.schema import parse_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.scenario.tomlw import dumps
 
 #: argument bounds of ``fwca generate`` (docs/scenarios.md, "Command bounds")

@@ -7,7 +7,8 @@ from dataclasses import replace
 import numpy as np
 
 from fwca_fdm.errors import InputError
-from fwca_fdm.scenario.schema import Scenario, _comms, _guidance
+from fwca_fdm.scenario.parse import _comms, _guidance
+from fwca_fdm.scenario.spec import Scenario
 
 
 def override(scenario: Scenario, *, transport: str | None = None, clock: str | None = None,

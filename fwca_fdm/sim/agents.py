@@ -36,7 +36,7 @@ from fwca_fdm.errors import InputError
 from fwca_fdm.law.decide import Decision, LawState, decide
 from fwca_fdm.law.params import LawParams
 from fwca_fdm.law.variants import Variant
-from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.scenario.spec import Scenario
 from fwca_fdm.sim.guidance import PathSet, advance_segments, l1_command
 from fwca_fdm.sim.mpc import NeighbourPlan, PathMpc
 from fwca_fdm.sim.transport.message import StateMessage

@@ -13,7 +13,7 @@ import numpy as np
 
 from fwca_fdm.law.interface import Law
 from fwca_fdm.law.params import r_conflict_bound_m
-from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.scenario.spec import Scenario
 from fwca_fdm.sim.agents import AgentNetwork
 from fwca_fdm.sim.comms import Broadcast
 from fwca_fdm.sim.flown import flown_params

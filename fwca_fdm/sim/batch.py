@@ -15,7 +15,7 @@ from typing import Sequence
 import numpy as np
 
 from fwca_fdm.law.interface import Law
-from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.scenario.spec import Scenario
 from fwca_fdm.sim import batch_kinematic
 from fwca_fdm.sim.flown import flown_params
 from fwca_fdm.sim.guidance import cross_track_distance

@@ -26,7 +26,7 @@ from fwca_fdm.law.decide import Decision, LawState
 from fwca_fdm.law.interface import Law
 from fwca_fdm.law.params import LawParams
 from fwca_fdm.law.variants import Variant
-from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.scenario.spec import Scenario
 from fwca_fdm.sim.guidance import PathSet, advance_segments, l1_command
 from fwca_fdm.sim.kinematic import arc_displacement
 from fwca_fdm.sim.outcome import Outcome

@@ -12,7 +12,7 @@ from collections import deque
 
 import numpy as np
 
-from fwca_fdm.scenario.schema import CommsConfig
+from fwca_fdm.scenario.spec import CommsConfig
 
 
 class Broadcast:

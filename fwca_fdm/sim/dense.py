@@ -34,7 +34,7 @@ from fwca_fdm.law.sparse import SparseLawState, decide_sparse, directed_pairs
 from fwca_fdm.law.variants import Variant
 from fwca_fdm.output import output_transaction
 from fwca_fdm.scenario import bounds as B
-from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.scenario.spec import Scenario
 from fwca_fdm.sim.flown import flown_params
 from fwca_fdm.sim.guidance import PathSet, advance_segments, l1_command
 from fwca_fdm.sim.kinematic import KinematicBackend, arc_displacement

@@ -4,7 +4,7 @@ from __future__ import annotations
 from fwca_fdm.errors import InputError
 from fwca_fdm.law.interface import Law
 from fwca_fdm.law.params import LawParams
-from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.scenario.spec import Scenario
 
 
 def scenario_heading_lag_s(scenario: Scenario) -> float:

@@ -20,7 +20,7 @@ from fwca_fdm.jsbsim.config import AircraftError, Turbulence, load_aircraft_conf
 from fwca_fdm.jsbsim.frames import GeodeticFrame
 from fwca_fdm.jsbsim.realism import RealismError, realism_for
 from fwca_fdm.law.params import LawParams
-from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.scenario.spec import Scenario
 from fwca_fdm.sim.base import Backend, FlightState, StepLog
 from fwca_fdm.sim.navigation import GpsNavigator
 from fwca_fdm.sim.outcome import Outcome

@@ -21,7 +21,7 @@ from typing import Sequence
 import numpy as np
 
 from fwca_fdm.law.interface import Law as Variant
-from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.scenario.spec import Scenario
 from fwca_fdm.sim.comms import Broadcast
 from fwca_fdm.sim.flown import flown_params
 from fwca_fdm.sim.guidance import PathSet, advance_segments, l1_command

@@ -24,7 +24,7 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
-from fwca_fdm.scenario.schema import MpcConfig
+from fwca_fdm.scenario.spec import MpcConfig
 
 
 @dataclass(frozen=True)

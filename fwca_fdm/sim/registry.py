@@ -8,7 +8,7 @@ from __future__ import annotations
 from fwca_fdm.errors import InputError
 from fwca_fdm.law.interface import Law
 from fwca_fdm.scenario import bounds as B
-from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.scenario.spec import Scenario
 from fwca_fdm.sim.base import Backend, Simulator
 from fwca_fdm.sim.flown import flown_params
 from fwca_fdm.sim.jsbsim_backend import FdmBackend

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fwca_fdm.scenario.schema import CommsConfig
+from fwca_fdm.scenario.spec import CommsConfig
 from fwca_fdm.sim.transport.message import MessageError, StateMessage
 
 LOOPBACK = "127.0.0.1"
