@@ -1,8 +1,8 @@
 # ruff: noqa: E501
 """Hand mutation check: apply each mutation, run the tests that should catch it, restore the file.
 
-Run from the repository: ``.venv/bin/python tests/mutations.py [name filter ...]`` (``--list``
-prints the table without running). Not collected by pytest (no ``test_`` prefix).
+Run from the repository: ``.venv/bin/python tests/mutations.py [--jobs N] [name filter ...]``
+(``--list`` prints the table without running). Not collected by pytest (no ``test_`` prefix).
 
 Each row of :data:`MUTATIONS` replaces one short target text (it must occur exactly once in its
 file) and runs one narrow pytest selection. A mutation is
@@ -14,10 +14,12 @@ file) and runs one narrow pytest selection. A mutation is
   compile, the selection collected nothing (pytest exit 5), a collection or import error, or a
   failure that is only an import error. An error is reported for that mutation and the run goes on.
 
-Exit status 0 when every selected mutation is caught, 1 otherwise. The source file is restored
-byte for byte (and its modification time, so a cached bytecode of the original stays valid)
-after each mutation, also on Ctrl-C or SIGTERM; the test processes never write bytecode, so no
-mutant's bytecode can outlive its mutation.
+Exit status 0 when every selected mutation is caught, 1 otherwise. The repository itself is
+never written: each worker (``--jobs N``, default 1) mutates its own scratch copy of the
+repository (without ``.git``, ``.venv``, caches), and the tests run on that copy first on the
+path. Within a copy a mutated file is restored byte for byte after each mutation (and its
+modification time, so a cached bytecode of the original stays valid), also on Ctrl-C or
+SIGTERM; the test processes never write bytecode, so no mutant's bytecode outlives its mutation.
 
 Re-targeting after a refactor: each row is ``Mutation(name, file, target text, replacement,
 selection)``; change the target text (keep it one short line) or the file, nothing else.
@@ -25,12 +27,16 @@ selection)``; change the target text (keep it one short line) or the file, nothi
 from __future__ import annotations
 
 import os
+import queue
+import shutil
 import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import xml.etree.ElementTree as ET
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
@@ -145,15 +151,15 @@ def _junit_counts(path: Path) -> tuple:
     return ran, failed, load, errors
 
 
-def run_selection(select: str, workdir: Path) -> Outcome:
-    """Run one pytest selection in a child process; classify its result."""
+def run_selection(select: str, root: Path, workdir: Path) -> Outcome:
+    """Run one pytest selection on the repository copy ``root`` in a child process; classify its result."""
     report = workdir / "junit.xml"
     report.unlink(missing_ok=True)
-    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONDONTWRITEBYTECODE="1")
+    env = dict(os.environ, PYTHONPATH=str(root), PYTHONDONTWRITEBYTECODE="1")
     cmd = [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "-o", "addopts=",
            f"--junitxml={report}", *select.split()]
     t0 = time.perf_counter()
-    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env=env)
+    r = subprocess.run(cmd, cwd=root, capture_output=True, text=True, env=env)
     dt = time.perf_counter() - t0
     last = (r.stdout.strip().splitlines() or [r.stderr.strip()[-200:]])[-1]
     if r.returncode == 5:
@@ -186,20 +192,23 @@ class _Restore:
         return self
 
     def __exit__(self, *exc):
-        # Ctrl-C during the write-back would leave the mutant: hold SIGINT until it is done.
-        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        # Ctrl-C during the write-back would leave the mutant: the main thread holds SIGINT until it
+        # is done (Python delivers signals to the main thread only, so a worker is never interrupted).
+        main = threading.current_thread() is threading.main_thread()
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
         try:
             self.path.write_bytes(self.original)
             os.utime(self.path, ns=self.times)
             assert self.path.read_bytes() == self.original, f"could not restore {self.path}"
         finally:
-            signal.signal(signal.SIGINT, old)
+            if main:
+                signal.signal(signal.SIGINT, old)
         return False
 
 
-def check(m: Mutation, workdir: Path) -> Outcome:
-    """Apply ``m``, run its selection, restore the file."""
-    path = ROOT / m.file
+def check(m: Mutation, root: Path, workdir: Path) -> Outcome:
+    """Apply ``m`` in the repository copy ``root``, run its selection, restore the file."""
+    path = root / m.file
     if not path.is_file():
         return Outcome(Verdict.ERROR, 0, 0, 0.0, f"no file {m.file}")
     src = path.read_text(encoding="utf-8")
@@ -213,15 +222,43 @@ def check(m: Mutation, workdir: Path) -> Outcome:
     except SyntaxError as exc:
         return Outcome(Verdict.ERROR, 0, 0, 0.0, f"the mutant does not compile: {exc}")
     with _Restore(path, mutated):
-        return run_selection(m.select, workdir)
+        return run_selection(m.select, root, workdir)
+
+
+#: left out of the scratch copies: not needed by the tests, or large
+_NOT_COPIED = shutil.ignore_patterns(".git", ".venv", "__pycache__", ".pytest_cache", ".hypothesis", "out")
+
+
+def _scratch_copy(where: Path) -> Path:
+    """A copy of the repository to mutate; the tests find the package there before the installed one."""
+    dst = where / "repo"
+    shutil.copytree(ROOT, dst, ignore=_NOT_COPIED, symlinks=True)
+    (where / "work").mkdir()
+    return dst
 
 
 def _on_sigterm(signum, frame):
     raise SystemExit(143)
 
 
+def _jobs(argv: list) -> tuple:
+    """``(jobs, the other arguments)`` from ``--jobs N`` (default 1)."""
+    rest, jobs = list(argv), 1
+    if "--jobs" in rest:
+        k = rest.index("--jobs")
+        try:
+            jobs = int(rest[k + 1])
+        except (IndexError, ValueError):
+            raise SystemExit("mutations.py: --jobs needs a whole number") from None
+        if not 1 <= jobs <= 8:
+            raise SystemExit(f"mutations.py: --jobs must be in 1..8, got {jobs}")
+        del rest[k:k + 2]
+    return jobs, rest
+
+
 def main(argv: list) -> int:
-    """Run the mutations whose name contains any of ``argv`` (all without a filter); print the table."""
+    """Run the mutations whose name contains any of the arguments (all without a filter); print the table."""
+    jobs, argv = _jobs(argv)
     listing = "--list" in argv
     only = [a for a in argv if a != "--list"]
     chosen = [m for m in MUTATIONS if not only or any(o in m.name for o in only)]
@@ -231,19 +268,31 @@ def main(argv: list) -> int:
         return 0
     signal.signal(signal.SIGTERM, _on_sigterm)
     head = f"{'result':6s}  {'mutation':52s} {'file':36s} {'selection':58s} {'ran':>3s} {'fail':>4s} {'s':>6s}"
-    print(head, flush=True)
     counts = {v: 0 for v in Verdict}
     total = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="fwca-mutations-") as tmp:
-        for m in chosen:
-            o = check(m, Path(tmp))
-            counts[o.verdict] += 1
-            print(f"{o.verdict.value:6s}  {m.name:52s} {m.file:36s} {m.select:58s} {o.ran:3d} {o.failed:4d} "
-                  f"{o.seconds:6.1f}", flush=True)
-            if o.verdict is not Verdict.CAUGHT:
-                print(f"        -> {o.note}", flush=True)
+        copies: queue.Queue = queue.Queue()
+        for k in range(min(jobs, len(chosen)) or 1):
+            (Path(tmp) / str(k)).mkdir()
+            copies.put((_scratch_copy(Path(tmp) / str(k)), Path(tmp) / str(k) / "work"))
+
+        def one(m: Mutation) -> Outcome:
+            root, work = copies.get()
+            try:
+                return check(m, root, work)
+            finally:
+                copies.put((root, work))
+
+        print(head, flush=True)
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            for m, o in zip(chosen, pool.map(one, chosen)):  # printed in table order
+                counts[o.verdict] += 1
+                print(f"{o.verdict.value:6s}  {m.name:52s} {m.file:36s} {m.select:58s} {o.ran:3d} {o.failed:4d} "
+                      f"{o.seconds:6.1f}", flush=True)
+                if o.verdict is not Verdict.CAUGHT:
+                    print(f"        -> {o.note}", flush=True)
     print(f"{counts[Verdict.CAUGHT]} caught, {counts[Verdict.MISSED]} missed, {counts[Verdict.ERROR]} errors "
-          f"of {len(chosen)} mutations in {time.perf_counter() - total:.0f} s", flush=True)
+          f"of {len(chosen)} mutations in {time.perf_counter() - total:.0f} s ({jobs} jobs)", flush=True)
     return 0 if counts[Verdict.CAUGHT] == len(chosen) else 1
 
 
