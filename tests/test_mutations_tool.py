@@ -14,6 +14,7 @@ def _repo(tmp_path):
     return root, work
 
 
+@pytest.mark.slow
 def test_caught_missed_and_errors_on_a_tiny_repository(tmp_path):
     root, work = _repo(tmp_path)
     before = (root / "pkg.py").stat()
