@@ -11,6 +11,7 @@ import math
 from pathlib import Path
 
 from fwca_fdm.law.registry import LAWS
+from fwca_fdm.report import plots
 from fwca_fdm.sim.outcome import Outcome
 from fwca_fdm.sim.registry import MODELS
 
@@ -107,8 +108,6 @@ def comparison_lines(rows: list, *, two_rs_m: float | None = None) -> list:
 
 def plot_comparison(rows: list, path: Path, *, two_rs_m: float | None = None) -> Path:
     """Grouped bars of minimum separation: one group per scenario, one bar per law x model."""
-    from fwca_fdm.report import plots
-
     laws = comparison_laws(rows)
     models = [m for m in MODELS if any(r["model"] == m for r in rows)]
     by = {(r["scenario"], r["variant"], r["model"]): r for r in rows}

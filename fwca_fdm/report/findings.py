@@ -9,6 +9,7 @@ scenarios would win on them by construction (the claims over families in
 from __future__ import annotations
 
 from fwca_fdm.evaluation.metrics import check_expectations, check_validation
+from fwca_fdm.law.variants import VARIANTS
 from fwca_fdm.sim.outcome import Outcome
 
 
@@ -64,8 +65,6 @@ def check_counts(runs: list, scenarios: dict) -> dict:
         "not_held": [dict]}`` (a check that does not hold is a finding, not a
         failing test).
     """
-    from fwca_fdm.law.variants import VARIANTS
-
     reg = {"runs": 0, "passed": 0, "failures": []}
     val = {k: {"checks": 0, "held": 0, "not_held": []} for k in ("physics", "paper")}
     for r in runs:

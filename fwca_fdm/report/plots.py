@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fwca_fdm.report.claims import angle_curves
 from fwca_fdm.sim.guidance import cross_track_distance
 
 #: line style of each model
@@ -344,8 +345,6 @@ def plot_separation_vs_angle(claims: dict, variants: list, models: list, path: P
     claims : dict
         :func:`fwca_fdm.report.claims.summarise_claims`.
     """
-    from fwca_fdm.report.claims import angle_curves
-
     fig = _figure(5.0 * max(1, len(models)), 4.0)
     axes = fig.subplots(1, max(1, len(models)), sharey=True, squeeze=False)[0]
     for ax, model in zip(axes, models, strict=False):
