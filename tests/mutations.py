@@ -267,7 +267,7 @@ def main(argv: list) -> int:
             print(f"{m.name:52s} {m.file:36s} {m.select}")
         return 0
     signal.signal(signal.SIGTERM, _on_sigterm)
-    head = f"{'result':6s}  {'mutation':52s} {'file':36s} {'selection':58s} {'ran':>3s} {'fail':>4s} {'s':>6s}"
+    head = f"{'result':6s}  {'mutation':52s} {'file':36s} {'selection':66s} {'ran':>3s} {'fail':>4s} {'s':>6s}"
     counts = {v: 0 for v in Verdict}
     total = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="fwca-mutations-") as tmp:
@@ -287,7 +287,7 @@ def main(argv: list) -> int:
         with ThreadPoolExecutor(max_workers=jobs) as pool:
             for m, o in zip(chosen, pool.map(one, chosen)):  # printed in table order
                 counts[o.verdict] += 1
-                print(f"{o.verdict.value:6s}  {m.name:52s} {m.file:36s} {m.select:58s} {o.ran:3d} {o.failed:4d} "
+                print(f"{o.verdict.value:6s}  {m.name:52s} {m.file:36s} {m.select:66s} {o.ran:3d} {o.failed:4d} "
                       f"{o.seconds:6.1f}", flush=True)
                 if o.verdict is not Verdict.CAUGHT:
                     print(f"        -> {o.note}", flush=True)
