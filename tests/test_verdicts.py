@@ -204,6 +204,7 @@ def test_track_rate_is_exact_on_arcs_and_averages_across_a_change():
     np.testing.assert_allclose(rate[10:], 0.2, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_kinematic_runs_meet_the_physics_validation():
     for name in ("head_on", "ring_8"):
         sc = load_scenario(name)
@@ -275,6 +276,7 @@ def test_rc_lag_uses_the_aircrafts_measured_lag():
     assert compute_metrics(res)["judge"]["well_clear_m"] == 55.0  # R_c moved, the bar did not
 
 
+@pytest.mark.slow
 def test_report_claims_option(tmp_path):
     import subprocess
     import sys
