@@ -14,21 +14,20 @@ import pytest
 from fwca_fdm.evaluation.metrics import check_expectations, check_validation
 from fwca_fdm.evaluation.runner import run_and_measure
 from fwca_fdm.law.variants import get_variant
-from fwca_fdm.scenario.schema import bundled_scenarios, load_scenario
+from fwca_fdm.scenario.files import bundled_scenarios, load_scenario
 
 
 def _cases():
     for path in bundled_scenarios():
         sc = load_scenario(path)
         for (variant, model) in sorted(sc.regression):
-            yield pytest.param(path, variant, model, id=f"{sc.name}-{variant}-{model}")
+            yield pytest.param(path, variant, model, id=f"{sc.name}-{variant}-{model}",
+                               marks=[pytest.mark.fdm] if model == "fdm" else [])
 
 
 @pytest.mark.parametrize("path,variant,model", list(_cases()))
 def test_regression_pins_and_validation(path, variant, model):
     sc = load_scenario(path)
-    if model == "fdm":
-        pytest.importorskip("jsbsim")
     v = get_variant(variant)
     _, metrics = run_and_measure(sc, model, v)
     failures = check_expectations(metrics, sc.regression[(variant, model)])

@@ -6,7 +6,8 @@ import pytest
 
 from fwca_fdm.cli.main import main
 from fwca_fdm.errors import InputError
-from fwca_fdm.scenario.schema import load_scenario, parse_scenario
+from fwca_fdm.scenario.files import load_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim.dense import DENSE_AUTO_N
 
 
@@ -30,6 +31,7 @@ def test_generate_dense_bad_count_exits_2(tmp_path, capsys):
     assert not any(tmp_path.iterdir())
 
 
+@pytest.mark.slow
 def test_run_takes_dense_path_automatically_above_threshold(tmp_path, capsys):
     main(["generate", "--dense", str(DENSE_AUTO_N + 1), "--out", str(tmp_path), "--duration-s", "3"])
     capsys.readouterr()

@@ -4,7 +4,7 @@ import pytest
 
 from fwca_fdm.law.variants import get_variant
 from fwca_fdm.scenario.generate import random_encounter
-from fwca_fdm.scenario.schema import parse_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim.batch import (
     BatchResult,
     lockstep_compatible,
@@ -13,7 +13,7 @@ from fwca_fdm.sim.batch import (
 )
 from fwca_fdm.sim.outcome import Outcome
 
-pytest.importorskip("jsbsim")
+pytestmark = pytest.mark.fdm
 
 
 def _encounters(n_uav, count, seed, extra=None):

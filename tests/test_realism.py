@@ -12,13 +12,10 @@ from conftest import straight_uav
 from fwca_fdm.errors import InputError
 from fwca_fdm.evaluation.metrics import compute_metrics
 from fwca_fdm.jsbsim import properties as P
-from fwca_fdm.jsbsim.aircraft import (
-    AircraftError,
-    GeodeticFrame,
-    JSBSimAircraft,
-    load_aircraft_config,
-)
+from fwca_fdm.jsbsim.aircraft import JSBSimAircraft
 from fwca_fdm.jsbsim.autopilot_design import simulate_step_reversal
+from fwca_fdm.jsbsim.config import AircraftError, load_aircraft_config
+from fwca_fdm.jsbsim.frames import GeodeticFrame
 from fwca_fdm.jsbsim.realism import (
     SENSOR_CHANNELS,
     ActuatorSpec,
@@ -29,13 +26,18 @@ from fwca_fdm.jsbsim.realism import (
     quantizer_step,
     realism_for,
 )
+from fwca_fdm.jsbsim.realism import REALISM_EFFECTS
 from fwca_fdm.law.variants import VARIANTS
 from fwca_fdm.resources import aircraft_dir
-from fwca_fdm.scenario.schema import REALISM_EFFECTS, load_scenario, parse_scenario
+from fwca_fdm.scenario.files import load_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim import run_scenario
 from fwca_fdm.sim.base import FlightState, Simulator
 from fwca_fdm.sim.kinematic import KinematicBackend
 from fwca_fdm.sim.navigation import GpsNavigator
+
+#: every test here is a JSBSim test
+pytestmark = pytest.mark.fdm
 
 DT = 1.0 / 120.0
 LBF_N = 4.4482216
@@ -390,6 +392,7 @@ def test_realism_effects_switch_only_the_listed_effects():
     np.testing.assert_array_equal(ideal.estimated_state().pos_m, ideal.state().pos_m)
 
 
+@pytest.mark.slow
 def test_fdm_navigation_realism_broadcasts_the_estimate():
     sc = load_scenario("crossing_90")
     nav = dataclasses.replace(sc, fdm=dataclasses.replace(sc.fdm, realism="nominal", realism_effects=("navigation",)))

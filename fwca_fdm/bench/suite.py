@@ -24,6 +24,7 @@ import time
 import numpy as np
 
 from fwca_fdm.errors import InputError
+from fwca_fdm.jsbsim.config import AircraftError, load_aircraft_config
 
 #: Parts ``fwca bench --parts`` accepts, in run order.
 PARTS: tuple = ("fdm", "kinematic", "dense", "bluesky")
@@ -67,7 +68,7 @@ def bench_single_scenario(scenario_name: str = "paper_three_uav", variant: str =
     Set-up (load and trim) is excluded: only :meth:`Simulator.run` is timed.
     """
     from fwca_fdm.law.registry import get_law as get_variant
-    from fwca_fdm.scenario.schema import load_scenario
+    from fwca_fdm.scenario.files import load_scenario
     from fwca_fdm.sim.base import Simulator
     from fwca_fdm.sim.jsbsim_backend import FdmBackend
 
@@ -88,7 +89,7 @@ def bench_fdm_chunk(n_encounters: int = 40, duration_s: float = 20.0, variant: s
     """Aircraft-steps/s of a lockstep chunk of two-UAV FDM encounters (set-up excluded)."""
     from fwca_fdm.law.registry import get_law as get_variant
     from fwca_fdm.scenario.generate import random_encounter
-    from fwca_fdm.scenario.schema import parse_scenario
+    from fwca_fdm.scenario.parse import parse_scenario
     from fwca_fdm.sim.lockstep_fdm import LockstepFdmChunk
 
     rng = np.random.default_rng(seed)
@@ -159,7 +160,7 @@ def kinematic_part(*, budget_s: float = 20.0, max_encounters: int = 4096, durati
     """
     from fwca_fdm.law.registry import get_law as get_variant
     from fwca_fdm.scenario.generate import random_encounter
-    from fwca_fdm.scenario.schema import parse_scenario
+    from fwca_fdm.scenario.parse import parse_scenario
     from fwca_fdm.sim.batch import run_batch
 
     rng = np.random.default_rng(seed)
@@ -255,8 +256,6 @@ def run_suite(parts=PARTS, *, aircraft: str = "fwca_uav", rounds: int = 3, n_ste
     if not 1.0 <= dense_duration_s <= 600.0:
         raise InputError(f"must be in [1, 600] s, got {dense_duration_s}", key="dense_duration_s")
     if "fdm" in parts:
-        from fwca_fdm.jsbsim.aircraft import AircraftError, load_aircraft_config
-
         try:
             load_aircraft_config(aircraft)
         except AircraftError as exc:

@@ -23,7 +23,7 @@ from fwca_fdm.errors import InputError
 from fwca_fdm.law.equipage import equipped
 from fwca_fdm.law.interface import Law
 from fwca_fdm.law.registry import get_law
-from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.scenario.spec import Scenario
 
 
 @dataclass(frozen=True)

@@ -27,18 +27,6 @@ def _progress_bar(total: int, desc: str, enabled: bool):
     return tqdm(total=total, desc=desc, unit="step", disable=not enabled, leave=False, file=sys.stderr)
 
 
-def _int_in(value: int, lo: int, hi: int, key: str) -> int:
-    if not lo <= value <= hi:
-        raise InputError(f"must be in {lo}..{hi}, got {value}", key=key)
-    return value
-
-
-def _float_in(value: float, lo: float, hi: float, key: str) -> float:
-    if not lo <= value <= hi:  # also false for NaN
-        raise InputError(f"must be in [{lo:g}, {hi:g}], got {value}", key=key)
-    return value
-
-
 #: longest dense-path trajectory log interval (--log-interval-s), s: the longest scenario
 MAX_LOG_INTERVAL_S = MAX_DURATION_S
 
@@ -52,7 +40,7 @@ def cmd_run(args) -> int:
     from fwca_fdm.evaluation.runner import run_and_measure, summary_lines, write_run
     from fwca_fdm.law.registry import get_law
     from fwca_fdm.output import check_output_dir, safe_component
-    from fwca_fdm.scenario.schema import load_scenario
+    from fwca_fdm.scenario.files import load_scenario
 
     scenario = load_scenario(args.scenario, dense=args.dense)
     if args.transport or args.clock or args.guidance:
@@ -114,7 +102,7 @@ def cmd_run(args) -> int:
 
 def cmd_list(args) -> int:
     from fwca_fdm.law.registry import LAWS, laws_of_kind
-    from fwca_fdm.scenario.schema import bundled_scenarios, load_scenario
+    from fwca_fdm.scenario.files import bundled_scenarios, load_scenario
 
     print("Bundled scenarios:")
     for path in bundled_scenarios():
@@ -153,8 +141,8 @@ def cmd_generate(args) -> int:
 
 
 def cmd_autopilot(args) -> int:
-    from fwca_fdm.jsbsim.aircraft import AircraftError
     from fwca_fdm.jsbsim.autopilot_design import write_autopilot_report
+    from fwca_fdm.jsbsim.config import AircraftError
     from fwca_fdm.output import check_output_dir, output_transaction
 
     out = Path(args.out)
@@ -164,10 +152,10 @@ def cmd_autopilot(args) -> int:
             rep = write_autopilot_report(args.aircraft, tmp)
     except AircraftError as exc:
         raise InputError(str(exc), key="aircraft") from None
-    print(f"autopilot report for {args.aircraft} written to {out}/")
-    if isinstance(rep, dict):
-
-        print(dumps_strict(rep)[:2000] if args.json else "")
+    if args.json:  # stdout is the whole document (what autopilot.json holds), nothing else
+        print(dumps_strict(rep))
+    else:
+        print(f"autopilot report for {args.aircraft} written to {out}/")
     return 0
 
 
@@ -183,7 +171,7 @@ def cmd_bench(args) -> int:
 
     check_rounds(args.rounds)
     if args.mpc:
-        from fwca_fdm.report.agents import mpc_solve_times
+        from fwca_fdm.experiments.agents import mpc_solve_times
 
         res = mpc_solve_times(args.mpc_scenario, rounds=args.rounds)
         if args.json:
@@ -308,7 +296,7 @@ def _add_parsers(sub) -> None:
     p = sub.add_parser("autopilot", help="design check of the FDM autopilot -> reports/autopilot")
     p.add_argument("--aircraft", default="fwca_uav")
     p.add_argument("--out", default="reports/autopilot")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print the report's data (autopilot.json) as JSON")
     p.add_argument("--force", action="store_true", help=FORCE_HELP)
     p.set_defaults(func=cmd_autopilot)
 

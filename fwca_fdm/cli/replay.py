@@ -16,7 +16,7 @@ from fwca_fdm.evaluation.acmi import write_acmi
 from fwca_fdm.evaluation.runner import run_and_measure
 from fwca_fdm.output import check_output_dir, output_transaction, safe_component
 from fwca_fdm.report.plots import plot_trajectories
-from fwca_fdm.scenario.schema import parse_scenario
+from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.scenario.tomlw import dumps
 from fwca_fdm.sim.batch import summarise_run
 from fwca_fdm.sim.result import write_json

@@ -14,7 +14,7 @@ from typing import Sequence
 import numpy as np
 
 from fwca_fdm.law.interface import Law
-from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.scenario.spec import Scenario
 import fwca_fdm.sim.batch_kinematic as batch_kinematic  # noqa: F401 - the kinematic driver (tests patch it)
 from fwca_fdm.sim.lockstep_fdm import lockstep_compatible  # noqa: F401 - part of this module's API
 from fwca_fdm.sim.outcome import Outcome

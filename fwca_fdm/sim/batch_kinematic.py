@@ -26,7 +26,7 @@ from fwca_fdm.law.decide import Decision, LawState
 from fwca_fdm.law.interface import Law
 from fwca_fdm.law.params import LawParams
 from fwca_fdm.law.variants import Variant
-from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.scenario.spec import Scenario
 from fwca_fdm.sim.guidance import PathSet, advance_segments, cross_track_m, l1_command, l1_command_line
 from fwca_fdm.sim.base import first_non_finite, period_channels
 from fwca_fdm.sim.flown import flown_params

@@ -36,7 +36,7 @@ from fwca_fdm.law.variants import Variant
 from fwca_fdm.output import output_transaction
 from fwca_fdm.scenario import bounds as B
 from fwca_fdm.scenario.judge import Judge
-from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.scenario.spec import Scenario
 from fwca_fdm.sim.base import first_non_finite, period_channels
 from fwca_fdm.sim.flown import flown_params
 from fwca_fdm.sim.guidance import PathSet

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fwca_fdm.scenario.judge import Judge
-from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.scenario.spec import Scenario
 from fwca_fdm.sim.outcome import Outcome
 
 

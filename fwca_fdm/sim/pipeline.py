@@ -19,7 +19,7 @@ import numpy as np
 from fwca_fdm.law.decide import Decision
 from fwca_fdm.law.interface import Law
 from fwca_fdm.law.params import LawParams
-from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.scenario.spec import Scenario
 from fwca_fdm.sim.agents import AgentNetwork
 from fwca_fdm.sim.comms import Broadcast
 from fwca_fdm.sim.guidance import PathSet, advance_segments, l1_command

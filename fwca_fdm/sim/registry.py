@@ -13,7 +13,7 @@ from fwca_fdm.errors import InputError
 from fwca_fdm.law.interface import Law
 from fwca_fdm.law.params import LawParams
 from fwca_fdm.scenario import bounds as B
-from fwca_fdm.scenario.schema import Scenario
+from fwca_fdm.scenario.spec import Scenario
 from fwca_fdm.sim.base import Backend, Simulator
 from fwca_fdm.sim.batch_kinematic import fly_batch as kinematic_batch
 from fwca_fdm.sim.dense import dense_refusal
@@ -61,11 +61,6 @@ MODEL_TABLE: dict = {m.name: m for m in (
 )}
 #: model names, in report order
 MODELS: tuple = tuple(MODEL_TABLE)
-
-
-def fdm_available() -> bool:
-    """True: the JSBSim backend is a dependency (kept for callers; the registry imports it)."""
-    return True
 
 
 def model_entry(model: str) -> Model:
