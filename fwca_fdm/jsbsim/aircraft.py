@@ -545,6 +545,10 @@ def new_fdm(config: AircraftConfig, fdm_rate_hz: float, *, root: Path | None = N
         try:
             fdm = jsbsim.FGFDMExec(str(root.parent), None)
             fdm.set_debug_level(0)
+            # Before the load: each FCS component takes its dt (x its channel's
+            # execrate) from the FDM step at load time, so a later set_dt alone
+            # leaves every integrator and filter on JSBSim's default 1/120 s.
+            fdm.set_dt(1.0 / float(fdm_rate_hz))
             ok = fdm.load_model_with_paths(
                 config.model, str(root), str(default_root / "engine"), str(default_root / "systems")
             )
@@ -671,6 +675,14 @@ def arm_autopilot(fdm, *, altitude_ref_m: float, speed_ref_mps: float, psi_dot_c
     fdm[P.AP_SPEED_REF_MPS] = speed_ref_mps
     fdm[P.AP_PSI_DOT_CMD_RPS] = psi_dot_cmd_rps
     fdm[P.AP_ENABLE] = 1.0
+    # One frame with integration suspended (the state does not move): every
+    # channel computes its outputs at the trim state, so the outer loop's held
+    # outputs are valid from the first step (it first runs at step execrate).
+    fdm.suspend_integration()
+    try:
+        fdm.run()
+    finally:
+        fdm.resume_integration()
 
 
 _STATE_FIELDS = tuple(f.name for f in fields(AircraftState))

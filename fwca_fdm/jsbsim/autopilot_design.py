@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 import math
 import pathlib
+import xml.etree.ElementTree as ET
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -36,6 +37,8 @@ from fwca_fdm.jsbsim.aircraft import (
     AircraftConfig,
     GeodeticFrame,
     JSBSimAircraft,
+    _model_root,
+    _system_path,
     load_aircraft_config,
     new_fdm_with_realism,
     trim_level,
@@ -47,6 +50,46 @@ FDM_RATE_HZ = 120.0
 SERVO_TAU_S = 0.05
 
 _X = ("Vt", "Alpha", "Theta", "Q", "Beta", "Phi", "P", "Psi", "R", "Latitude", "Longitude", "Alt")
+
+#: Channels of fwca_autopilot.xml: the outer loops (altitude, airspeed, turn-rate
+#: integral) and the attitude loops (roll, pitch, turn coordination).
+OUTER_CHANNEL = "fwca-ap-outer"
+INNER_CHANNEL = "fwca-ap-inner"
+
+
+def autopilot_execrates(config: AircraftConfig) -> dict:
+    """Execution rate (FDM steps per run) of every channel of the autopilot ``config`` loads.
+
+    Read from the system file itself, so the loop analysis models the rates
+    JSBSim runs.
+
+    Returns
+    -------
+    rates : dict of str -> int
+        Channel name -> execrate (1 = every FDM step; JSBSim treats < 1 as 1).
+
+    Raises
+    ------
+    RuntimeError
+        The file lacks the outer or the inner channel.
+    """
+    own = _model_root(config) / config.model / "Systems" / f"{P.AP_SYSTEM_FILE}.xml"
+    path = own if own.is_file() else _system_path(P.AP_SYSTEM_FILE)
+    rates = {ch.get("name"): max(1, int(ch.get("execrate", "1"))) for ch in ET.parse(path).getroot().iter("channel")}
+    missing = {OUTER_CHANNEL, INNER_CHANNEL} - set(rates)
+    if missing:
+        raise RuntimeError(f"{path}: no channel {', '.join(sorted(missing))}")
+    return rates
+
+
+def hold_delay_s(execrate: int, dt_s: float) -> float:
+    """Average extra delay of a channel run every ``execrate`` FDM steps over one run every step, s.
+
+    A zero-order hold of period ``T`` delays on average by ``T / 2``; the
+    every-step loop is already modelled with one FDM step of delay, so a
+    channel held ``n`` steps adds ``(n - 1) dt / 2``.
+    """
+    return (execrate - 1) * dt_s / 2.0
 
 
 @dataclass(frozen=True)
@@ -204,34 +247,45 @@ def _static(ct, D, inputs, outputs, name):
 
 
 def _controller_blocks(ct, g, V):
-    """Small-perturbation controller blocks of fwca_autopilot.xml."""
-    lat = ct.ss(
-        [[0.0]], [[0, 0, 0, 1, 0]],
-        [[0.0], [g.yaw_kibeta_per_rad_s]],
-        [
-            [g.roll_kphi_per_rad, -g.roll_kphi_per_rad, -g.roll_kp_per_rps, 0, 0],
-            [g.yaw_kari_norm * g.roll_kphi_per_rad,
-             -g.yaw_kari_norm * g.roll_kphi_per_rad + g.yaw_kr_per_rps * G_MPS2 / V,
-             -g.yaw_kari_norm * g.roll_kp_per_rps, g.yaw_kbeta_per_rad, -g.yaw_kr_per_rps],
-        ],
-        inputs=["phi_c", "phi", "p", "beta", "r"], outputs=["c_da", "c_dr"], name="lat")
+    """Small-perturbation controller blocks of fwca_autopilot.xml.
+
+    The blocks of the outer channel end in ``*_raw`` outputs (the altitude
+    loop's pitch command, the sideslip integral), held by :func:`_system`.
+    """
+    lat = _static(ct, [
+        [g.roll_kphi_per_rad, -g.roll_kphi_per_rad, -g.roll_kp_per_rps, 0, 0],
+        [g.yaw_kari_norm * g.roll_kphi_per_rad,
+         -g.yaw_kari_norm * g.roll_kphi_per_rad + g.yaw_kr_per_rps * G_MPS2 / V,
+         -g.yaw_kari_norm * g.roll_kp_per_rps, g.yaw_kbeta_per_rad, -g.yaw_kr_per_rps],
+    ], ["phi_c", "phi", "p", "beta", "r"], ["c_da", "c_dr_p"], "lat")
+    beta_int = ct.ss([[0.0]], [[1.0]], [[g.yaw_kibeta_per_rad_s]], [[0.0]],
+                     inputs=["beta"], outputs=["c_dr_i_raw"], name="beta_int")
     alt = ct.ss(
         [[0.0]], [[1, -1, 0]], [[g.alt_ki_rad_per_m_s]],
         [[g.alt_kp_rad_per_m, -g.alt_kp_rad_per_m, -g.alt_kd_rad_per_mps]],
-        inputs=["h_c", "h", "hdot"], outputs=["c_thc"], name="alt")
+        inputs=["h_c", "h", "hdot"], outputs=["c_thc_raw"], name="alt")
     pitch = _static(ct, [[-g.pitch_kth_per_rad, g.pitch_kth_per_rad, g.pitch_kq_per_rps]],
                     ["u_thc", "theta", "q"], ["c_de"], "pitch")
     spd = ct.ss([[0.0]], [[1, -1]], [[g.speed_ki_per_m]], [[g.speed_kp_per_mps, -g.speed_kp_per_mps]],
                 inputs=["V_c", "V"], outputs=["c_thr"], name="spd")
     turn = _static(ct, [[V / G_MPS2]], ["omega_c"], ["phi_c"], "turnff")
-    return [lat, alt, pitch, spd, turn]
+    return [lat, beta_int, alt, pitch, spd, turn]
 
 
-def _actuators(ct, dt_s, servo_tau_s, esc_tau_s=0.0):
-    num, den = ct.pade(dt_s, 2)
+def _delay(ct, delay_s):
+    """Second-order Pade of ``delay_s`` (a unit gain when 0)."""
+    if delay_s <= 0.0:
+        return ct.tf([1.0], [1.0])
+    num, den = ct.pade(delay_s, 2)
+    return ct.tf(num, den)
+
+
+def _actuators(ct, dt_s, servo_tau_s, esc_tau_s=0.0, hold_s=None):
+    """One-step delay, the channel's hold (``hold_s``: channel -> extra delay, s) and servo/ESC lags."""
+    hold_s = hold_s or {}
     blocks = []
     for ch in ("thr", "da", "de", "dr"):
-        sysd = ct.tf(num, den)
+        sysd = _delay(ct, dt_s + hold_s.get(ch, 0.0))
         tau = esc_tau_s if ch == "thr" else servo_tau_s
         if tau:
             sysd = sysd * ct.tf([1.0], [tau, 1.0])
@@ -240,10 +294,30 @@ def _actuators(ct, dt_s, servo_tau_s, esc_tau_s=0.0):
     return blocks
 
 
-def _system(ct, A, B, g, V, dt_s, servo_tau_s, broken: str | None, x_names=_X, esc_tau_s=0.0):
-    """Interconnection; ``broken`` channel's command is not fed back (loop cut there)."""
+def _holds(rates, dt_s):
+    """Extra delays from the channels' execrates: per actuator channel, and of the outer channel's held outputs."""
+    outer = hold_delay_s(rates[OUTER_CHANNEL], dt_s)
+    inner = hold_delay_s(rates[INNER_CHANNEL], dt_s)
+    # Throttle is written by the outer channel; the surfaces by the inner one,
+    # which reads the pitch command and the sideslip integral the outer one holds.
+    return {"thr": outer, "da": inner, "de": inner, "dr": inner}, outer
+
+
+def _hold_block(ct, delay_s, inp, out):
+    h = ct.ss(_delay(ct, delay_s))
+    return ct.ss(h.A, h.B, h.C, h.D, inputs=[inp], outputs=[out], name=f"hold_{out}")
+
+
+def _system(ct, A, B, g, V, dt_s, servo_tau_s, broken: str | None, x_names=_X, esc_tau_s=0.0, rates=None):
+    """Interconnection; ``broken`` channel's command is not fed back (loop cut there).
+
+    ``rates``: channel -> execrate (:func:`autopilot_execrates`); None = every step.
+    """
+    hold, outer_hold = _holds(rates, dt_s) if rates is not None else ({}, 0.0)
     blocks = ([_plant(ct, A, B, x_names)] + _controller_blocks(ct, g, V)
-              + _actuators(ct, dt_s, servo_tau_s, esc_tau_s))
+              + [_hold_block(ct, outer_hold, "c_thc_raw", "c_thc"), _hold_block(ct, outer_hold, "c_dr_i_raw", "c_dr_i"),
+                 ct.summing_junction(inputs=["c_dr_p", "c_dr_i"], output="c_dr", name="sum_c_dr")]
+              + _actuators(ct, dt_s, servo_tau_s, esc_tau_s, hold))
     for ch in ("thr", "da", "de", "dr", "thc"):
         ins = [f"d_{ch}"] if ch == broken else [f"c_{ch}", f"d_{ch}"]
         blocks.append(ct.summing_junction(inputs=ins, output=f"u_{ch}", name=f"sum_{ch}"))
@@ -301,6 +375,7 @@ def linear_analysis(config: AircraftConfig, speed_mps: float | None = None, alti
     A, B, trim = linearize(config, V, H)
     g = config.gains
     dt = 1.0 / FDM_RATE_HZ
+    rates = autopilot_execrates(config)
     # Per realism level: re-linearised with its propeller, its actuator lags as blocks.
     level_sys = {}
     for level in ("nominal", "degraded"):
@@ -318,18 +393,18 @@ def linear_analysis(config: AircraftConfig, speed_mps: float | None = None, alti
         ("altitude", "pitch command", "thc", "c_thc", "h_c", "h", 1.0),
         ("airspeed", "throttle", "thr", "c_thr", "V_c", "V", 1.0),
     ]
-    closed = {tau: _system(ct, A, B, g, V, dt, tau, None) for tau in (0.0, SERVO_TAU_S)}
-    pitch_only = _system(ct, A, B, g, V, dt, 0.0, "thc")
+    closed = {tau: _system(ct, A, B, g, V, dt, tau, None, rates=rates) for tau in (0.0, SERVO_TAU_S)}
+    pitch_only = _system(ct, A, B, g, V, dt, 0.0, "thc", rates=rates)
     margins = []
     for loop, bp, ch, cname, ref, yname, refscale in loops:
         res = []
         for tau in (0.0, SERVO_TAU_S):
-            sysb = _system(ct, A, B, g, V, dt, tau, ch)
+            sysb = _system(ct, A, B, g, V, dt, tau, ch, rates=rates)
             L = -sysb[cname, f"d_{ch}"]
             res.append(_margins(ct, L))
         lev = {}
         for level, (Al, Bl, xn, tau_s, tau_e) in level_sys.items():
-            sysb = _system(ct, Al, Bl, g, V, dt, tau_s, ch, xn, tau_e)
+            sysb = _system(ct, Al, Bl, g, V, dt, tau_s, ch, xn, tau_e, rates=rates)
             gm, _, pm, _ = _margins(ct, -sysb[cname, f"d_{ch}"])
             lev[f"gain_margin_{level}_db"] = gm
             lev[f"phase_margin_{level}_deg"] = pm
@@ -353,6 +428,7 @@ def linear_analysis(config: AircraftConfig, speed_mps: float | None = None, alti
         "trim": trim,
         "open_loop_poles": sorted([complex(p) for p in np.linalg.eigvals(A)], key=lambda z: (z.real, z.imag)),
         "closed_loop_max_real_pole": float(np.max(np.real(cl.poles()))),
+        "execrates": rates,
     }
     return margins, steps, info
 

@@ -84,7 +84,7 @@ AP_TRIM_AILERON = "fwca/ap/trim/aileron-norm"
 AP_TRIM_RUDDER = "fwca/ap/trim/rudder-norm"
 AP_TRIM_THETA_RAD = "fwca/ap/trim/theta-rad"
 AP_PHI_CMD_RAD = "fwca/ap/phi-cmd-rad"
-AP_THETA_CMD_RAD = "fwca/ap/theta-cmd-rad"
+AP_DTHETA_CMD_RAD = "fwca/ap/dtheta-cmd-rad"
 
 #: AutopilotGains field name -> gain property in fwca_autopilot.xml.
 AP_GAIN_PROPS: dict[str, str] = {

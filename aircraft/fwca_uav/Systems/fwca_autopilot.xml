@@ -1,18 +1,33 @@
 <?xml version="1.0"?>
 <!--
   fwca_autopilot: heading-rate / altitude / airspeed autopilot for fwca-fdm.
-  Runs every FDM step.  As shipped it reads the true state (ideal sensors);
-  with the "sensors" realism effect fwca_fdm.jsbsim.realism points every
-  input at the output of Systems/fwca_sensors.xml (fwca/sense/*), which it
-  loads before this system.  Python writes the three references once per control
-  period, and all gains/trim values once per aircraft (fwca/ap/gain/*,
-  fwca/ap/trim/*), so the same file serves several airframes.
+  As shipped it reads the true state (ideal sensors); with the "sensors"
+  realism effect fwca_fdm.jsbsim.realism points every input at the output of
+  Systems/fwca_sensors.xml (fwca/sense/*), which it loads before this system.
+  Python writes the three references once per control period, and all
+  gains/trim values once per aircraft (fwca/ap/gain/*, fwca/ap/trim/*), so
+  the same file serves several airframes.
 
-  The outputs go through switches that pass the existing command through
-  while fwca/ap/enable is 0, because a <system> also runs during trim and
-  would otherwise fight the trim routine.  Integrators are reset while
-  disabled and frozen while their loop is saturated (<trigger>; clipto alone
-  only clips the output and lets the state wind up).
+  Two rate groups, as in a real autopilot:
+  * fwca-ap-outer (execrate 12: every 12th FDM step, 10 Hz at the 120 Hz FDM,
+    once per 0.1 s control period) runs the slow outer loops: altitude -> pitch
+    command, airspeed -> throttle, and the turn-rate integrator.  Its outputs
+    are held between runs (zero-order hold; the design tool models the hold as
+    half a sample of delay, fwca_fdm.jsbsim.autopilot_design).  JSBSim gives
+    an execrate channel's integrators dt = FDM step x execrate.
+  * fwca-ap-inner (every FDM step) runs the attitude loops: coordinated-turn
+    bank command, roll, pitch and turn coordination, written straight to the
+    fcs/*-cmd-norm commands.
+  The outer loop hands the inner loop deviations from trim (fwca/ap/dtheta-cmd-rad,
+  fwca/ap/turn-int-rad), which are 0 until its first run, so the first steps
+  after arming hold the trim attitude.
+
+  Both channels run only while fwca/ap/enable is 1 (execute=): a <system> also
+  runs during trim, and a disabled autopilot leaves the commands and its
+  integrators alone, so trim is not disturbed and the integrators start from
+  0 when the autopilot is armed after trim (it is armed once per aircraft).
+  Integrators are frozen while their loop is saturated (<trigger>; clipto
+  alone only clips the output and lets the state wind up).
 -->
 <system name="fwca_autopilot">
   <property value="0">fwca/ap/enable</property>
@@ -48,86 +63,32 @@
   <property value="0">fwca/ap/gain/yaw-kr</property>
   <property value="0">fwca/ap/gain/yaw-kari</property>
 
-  <channel name="fwca-ap-common">
-    <pure_gain name="fwca/ap/vt-mps">
-      <input>velocities/vt-fps</input>
-      <gain>0.3048</gain>
-    </pure_gain>
-    <pure_gain name="fwca/ap/hdot-mps">
-      <input>velocities/h-dot-fps</input>
-      <gain>0.3048</gain>
-    </pure_gain>
-    <!-- Bank-dependent lift and induced-drag demand of a level turn. -->
-    <fcs_function name="fwca/ap/inv-cos-phi-minus-1">
-      <function>
-        <difference>
-          <quotient>
-            <value>1.0</value>
-            <max> <cos><property>attitude/phi-rad</property></cos> <value>0.3</value> </max>
-          </quotient>
-          <value>1.0</value>
-        </difference>
-      </function>
-    </fcs_function>
-    <fcs_function name="fwca/ap/inv-cos2-phi-minus-1">
-      <function>
-        <difference>
-          <pow>
-            <quotient>
-              <value>1.0</value>
-              <max> <cos><property>attitude/phi-rad</property></cos> <value>0.3</value> </max>
-            </quotient>
-            <value>2.0</value>
-          </pow>
-          <value>1.0</value>
-        </difference>
-      </function>
-    </fcs_function>
-  </channel>
 
-  <channel name="fwca-ap-lateral">
-    <!-- Coordinated-turn bank for the commanded heading rate. -->
-    <fcs_function name="fwca/ap/phi-ff-rad">
-      <function>
-        <atan>
-          <quotient>
-            <product>
-              <property>fwca/ap/vt-mps</property>
-              <property>fwca/ap/psi-dot-cmd-rps</property>
-            </product>
-            <value>9.80665</value>
-          </quotient>
-        </atan>
-      </function>
-    </fcs_function>
+  <channel name="fwca-ap-outer" execrate="12" execute="fwca/ap/enable">
+    <!-- Turn-rate integrator: integrates only near steady state, frozen while
+         the bank is still far from its command or the bank command is saturated. -->
     <summer name="fwca/ap/psi-dot-err-rps">
       <input>fwca/ap/psi-dot-cmd-rps</input>
       <input>-velocities/psidot-rad_sec</input>
     </summer>
-    <!-- Integrate the turn-rate error only near steady state: frozen while
-         the bank is still far from its command or the bank is saturated. -->
     <fcs_function name="fwca/ap/turn-int-trigger">
       <function>
         <ifthen>
-          <lt> <property>fwca/ap/enable</property> <value>0.5</value> </lt>
-          <value>-1</value>
-          <ifthen>
-            <or>
-              <gt>
-                <abs><difference>
-                  <property>fwca/ap/phi-cmd-rad</property>
-                  <property>attitude/phi-rad</property>
-                </difference></abs>
-                <property>fwca/ap/gain/turn-int-gate-rad</property>
-              </gt>
-              <gt>
-                <abs><property>fwca/ap/phi-cmd-raw-rad</property></abs>
-                <property>fwca/ap/gain/phi-max-rad</property>
-              </gt>
-            </or>
-            <value>1</value>
-            <value>0</value>
-          </ifthen>
+          <or>
+            <gt>
+              <abs><difference>
+                <property>fwca/ap/phi-cmd-rad</property>
+                <property>attitude/phi-rad</property>
+              </difference></abs>
+              <property>fwca/ap/gain/turn-int-gate-rad</property>
+            </gt>
+            <ge>
+              <abs><property>fwca/ap/phi-cmd-rad</property></abs>
+              <property>fwca/ap/gain/phi-max-rad</property>
+            </ge>
+          </or>
+          <value>1</value>
+          <value>0</value>
         </ifthen>
       </function>
     </fcs_function>
@@ -142,104 +103,8 @@
         <max>fwca/ap/gain/turn-int-max-rad</max>
       </clipto>
     </pid>
-    <summer name="fwca/ap/phi-cmd-raw-rad">
-      <input>fwca/ap/phi-ff-rad</input>
-      <input>fwca/ap/turn-int-rad</input>
-    </summer>
-    <pure_gain name="fwca/ap/phi-cmd-rad">
-      <input>fwca/ap/phi-cmd-raw-rad</input>
-      <gain>1.0</gain>
-      <clipto>
-        <min>-fwca/ap/gain/phi-max-rad</min>
-        <max>fwca/ap/gain/phi-max-rad</max>
-      </clipto>
-    </pure_gain>
-    <fcs_function name="fwca/ap/aileron-norm">
-      <function>
-        <sum>
-          <property>fwca/ap/trim/aileron-norm</property>
-          <product>
-            <property>fwca/ap/gain/roll-kphi</property>
-            <difference>
-              <property>fwca/ap/phi-cmd-rad</property>
-              <property>attitude/phi-rad</property>
-            </difference>
-          </product>
-          <product>
-            <value>-1</value>
-            <property>fwca/ap/gain/roll-kp</property>
-            <property>velocities/p-rad_sec</property>
-          </product>
-        </sum>
-      </function>
-      <clipto> <min>-1</min> <max>1</max> </clipto>
-    </fcs_function>
 
-    <!-- Turn coordination: sideslip PI, a yaw damper on the yaw rate in
-         excess of the coordinated-turn yaw rate g sin(phi) cos(theta) / V
-         (about minus the sideslip rate, so it damps the Dutch roll without
-         opposing the steady turn), and an aileron-rudder interconnect for
-         adverse yaw. -->
-    <fcs_function name="fwca/ap/r-excess-rps">
-      <function>
-        <difference>
-          <property>velocities/r-rad_sec</property>
-          <quotient>
-            <product>
-              <value>9.80665</value>
-              <sin><property>attitude/phi-rad</property></sin>
-              <cos><property>attitude/theta-rad</property></cos>
-            </product>
-            <max> <property>fwca/ap/vt-mps</property> <value>1.0</value> </max>
-          </quotient>
-        </difference>
-      </function>
-    </fcs_function>
-    <fcs_function name="fwca/ap/beta-int-trigger">
-      <function>
-        <ifthen>
-          <lt> <property>fwca/ap/enable</property> <value>0.5</value> </lt>
-          <value>-1</value>
-          <value>0</value>
-        </ifthen>
-      </function>
-    </fcs_function>
-    <pid name="fwca/ap/beta-int-norm">
-      <input>aero/beta-rad</input>
-      <kp>0</kp>
-      <ki>fwca/ap/gain/yaw-kibeta</ki>
-      <kd>0</kd>
-      <trigger>fwca/ap/beta-int-trigger</trigger>
-      <clipto> <min>-0.3</min> <max>0.3</max> </clipto>
-    </pid>
-    <fcs_function name="fwca/ap/rudder-norm">
-      <function>
-        <sum>
-          <property>fwca/ap/trim/rudder-norm</property>
-          <product>
-            <property>fwca/ap/gain/yaw-kbeta</property>
-            <property>aero/beta-rad</property>
-          </product>
-          <property>fwca/ap/beta-int-norm</property>
-          <product>
-            <value>-1</value>
-            <property>fwca/ap/gain/yaw-kr</property>
-            <property>fwca/ap/r-excess-rps</property>
-          </product>
-          <product>
-            <property>fwca/ap/gain/yaw-kari</property>
-            <difference>
-              <property>fwca/ap/aileron-norm</property>
-              <property>fwca/ap/trim/aileron-norm</property>
-            </difference>
-          </product>
-        </sum>
-      </function>
-      <clipto> <min>-1</min> <max>1</max> </clipto>
-    </fcs_function>
-  </channel>
-
-  <channel name="fwca-ap-longitudinal">
+    <!-- Altitude -> pitch command (PID on altitude, derivative on climb rate). -->
     <summer name="fwca/ap/alt-err-m">
       <input>fwca/ap/altitude-ref-m</input>
       <input>-position/h-sl-meters</input>
@@ -247,16 +112,12 @@
     <fcs_function name="fwca/ap/alt-int-trigger">
       <function>
         <ifthen>
-          <lt> <property>fwca/ap/enable</property> <value>0.5</value> </lt>
-          <value>-1</value>
-          <ifthen>
-            <gt>
-              <abs><property>fwca/ap/theta-cmd-raw-rad</property></abs>
-              <property>fwca/ap/gain/theta-max-rad</property>
-            </gt>
-            <value>1</value>
-            <value>0</value>
-          </ifthen>
+          <gt>
+            <abs><property>fwca/ap/theta-cmd-raw-rad</property></abs>
+            <property>fwca/ap/gain/theta-max-rad</property>
+          </gt>
+          <value>1</value>
+          <value>0</value>
         </ifthen>
       </function>
     </fcs_function>
@@ -280,73 +141,61 @@
             <property>fwca/ap/alt-err-m</property>
           </product>
           <product>
-            <value>-1</value>
+            <value>-0.3048</value>
             <property>fwca/ap/gain/alt-kd</property>
-            <property>fwca/ap/hdot-mps</property>
+            <property>velocities/h-dot-fps</property>
           </product>
           <property>fwca/ap/alt-int-rad</property>
         </sum>
       </function>
     </fcs_function>
-    <pure_gain name="fwca/ap/theta-cmd-rad">
-      <input>fwca/ap/theta-cmd-raw-rad</input>
-      <gain>1.0</gain>
-      <clipto>
-        <min>-fwca/ap/gain/theta-max-rad</min>
-        <max>fwca/ap/gain/theta-max-rad</max>
-      </clipto>
-    </pure_gain>
-    <!-- Positive elevator is nose down.  Damping uses theta-dot, not q: in a
-         banked turn q = psi-dot sin(phi) is needed and must not be damped. -->
-    <fcs_function name="fwca/ap/elevator-norm">
+    <!-- Pitch command, clipped to +-theta-max, as a deviation from the trim pitch. -->
+    <fcs_function name="fwca/ap/dtheta-cmd-rad">
       <function>
-        <sum>
-          <property>fwca/ap/trim/elevator-norm</property>
-          <product>
-            <value>-1</value>
-            <property>fwca/ap/gain/pitch-kth</property>
-            <difference>
-              <property>fwca/ap/theta-cmd-rad</property>
-              <property>attitude/theta-rad</property>
-            </difference>
-          </product>
-          <product>
-            <property>fwca/ap/gain/pitch-kq</property>
-            <property>velocities/thetadot-rad_sec</property>
-          </product>
-          <product>
-            <value>-1</value>
-            <property>fwca/ap/gain/pitch-kff</property>
-            <property>fwca/ap/inv-cos-phi-minus-1</property>
-          </product>
-        </sum>
+        <difference>
+          <max>
+            <min>
+              <property>fwca/ap/theta-cmd-raw-rad</property>
+              <property>fwca/ap/gain/theta-max-rad</property>
+            </min>
+            <product>
+              <value>-1</value>
+              <property>fwca/ap/gain/theta-max-rad</property>
+            </product>
+          </max>
+          <property>fwca/ap/trim/theta-rad</property>
+        </difference>
       </function>
-      <clipto> <min>-1</min> <max>1</max> </clipto>
     </fcs_function>
 
-    <summer name="fwca/ap/speed-err-mps">
-      <input>fwca/ap/speed-ref-mps</input>
-      <input>-fwca/ap/vt-mps</input>
-    </summer>
+    <!-- Airspeed -> throttle (PI plus the induced-drag feedforward of a level
+         turn, 1/cos^2(phi) - 1), anti-windup at either throttle stop. -->
+    <fcs_function name="fwca/ap/speed-err-mps">
+      <function>
+        <difference>
+          <property>fwca/ap/speed-ref-mps</property>
+          <product>
+            <value>0.3048</value>
+            <property>velocities/vt-fps</property>
+          </product>
+        </difference>
+      </function>
+    </fcs_function>
     <fcs_function name="fwca/ap/speed-int-trigger">
       <function>
         <ifthen>
-          <lt> <property>fwca/ap/enable</property> <value>0.5</value> </lt>
-          <value>-1</value>
-          <ifthen>
-            <or>
-              <and>
-                <ge> <property>fwca/ap/throttle-raw-norm</property> <value>1.0</value> </ge>
-                <gt> <property>fwca/ap/speed-err-mps</property> <value>0.0</value> </gt>
-              </and>
-              <and>
-                <le> <property>fwca/ap/throttle-raw-norm</property> <value>0.0</value> </le>
-                <lt> <property>fwca/ap/speed-err-mps</property> <value>0.0</value> </lt>
-              </and>
-            </or>
-            <value>1</value>
-            <value>0</value>
-          </ifthen>
+          <or>
+            <and>
+              <ge> <property>fwca/ap/throttle-norm</property> <value>1.0</value> </ge>
+              <gt> <property>fwca/ap/speed-err-mps</property> <value>0.0</value> </gt>
+            </and>
+            <and>
+              <le> <property>fwca/ap/throttle-norm</property> <value>0.0</value> </le>
+              <lt> <property>fwca/ap/speed-err-mps</property> <value>0.0</value> </lt>
+            </and>
+          </or>
+          <value>1</value>
+          <value>0</value>
         </ifthen>
       </function>
     </fcs_function>
@@ -358,7 +207,7 @@
       <trigger>fwca/ap/speed-int-trigger</trigger>
       <clipto> <min>-1</min> <max>1</max> </clipto>
     </pid>
-    <fcs_function name="fwca/ap/throttle-raw-norm">
+    <fcs_function name="fwca/ap/throttle-norm">
       <function>
         <sum>
           <property>fwca/ap/trim/throttle-norm</property>
@@ -369,46 +218,194 @@
           <property>fwca/ap/speed-int-norm</property>
           <product>
             <property>fwca/ap/gain/speed-kff</property>
-            <property>fwca/ap/inv-cos2-phi-minus-1</property>
+            <difference>
+              <pow>
+                <quotient>
+                  <value>1.0</value>
+                  <max> <cos><property>attitude/phi-rad</property></cos> <value>0.3</value> </max>
+                </quotient>
+                <value>2.0</value>
+              </pow>
+              <value>1.0</value>
+            </difference>
           </product>
         </sum>
       </function>
-    </fcs_function>
-    <pure_gain name="fwca/ap/throttle-norm">
-      <input>fwca/ap/throttle-raw-norm</input>
-      <gain>1.0</gain>
       <clipto> <min>0</min> <max>1</max> </clipto>
-    </pure_gain>
+      <output>fcs/throttle-cmd-norm[0]</output>
+    </fcs_function>
+    <fcs_function name="fwca/ap/v-over-g-s">
+      <function>
+        <quotient>
+          <product> <value>0.3048</value> <property>velocities/vt-fps</property> </product>
+          <value>9.80665</value>
+        </quotient>
+      </function>
+    </fcs_function>
+    <!-- Sideslip integral of the turn coordination (slow: its gain is small). -->
+    <pid name="fwca/ap/beta-int-norm">
+      <input>aero/beta-rad</input>
+      <kp>0</kp>
+      <ki>fwca/ap/gain/yaw-kibeta</ki>
+      <kd>0</kd>
+      <clipto> <min>-0.3</min> <max>0.3</max> </clipto>
+    </pid>
+    <!-- Held factors of the inner loop (trim terms and gains folded, so the
+         every-step functions stay short). -->
+    <!-- Yaw-damper gain times the coordinated-turn yaw rate per unit sin(phi), kr g cos(theta) / V. -->
+    <fcs_function name="fwca/ap/yaw-damper-ff-norm">
+      <function>
+        <quotient>
+          <product>
+            <property>fwca/ap/gain/yaw-kr</property>
+            <value>9.80665</value>
+            <cos><property>attitude/theta-rad</property></cos>
+          </product>
+          <max>
+            <product> <value>0.3048</value> <property>velocities/vt-fps</property> </product>
+            <value>1.0</value>
+          </max>
+        </quotient>
+      </function>
+    </fcs_function>
+    <!-- Elevator terms held between runs: trim - kth (trim pitch + pitch command deviation) + kff. -->
+    <fcs_function name="fwca/ap/elevator-bias-norm">
+      <function>
+        <sum>
+          <property>fwca/ap/trim/elevator-norm</property>
+          <product>
+            <value>-1</value>
+            <property>fwca/ap/gain/pitch-kth</property>
+            <sum>
+              <property>fwca/ap/trim/theta-rad</property>
+              <property>fwca/ap/dtheta-cmd-rad</property>
+            </sum>
+          </product>
+          <property>fwca/ap/gain/pitch-kff</property>
+        </sum>
+      </function>
+    </fcs_function>
+    <!-- Rudder trim net of the interconnect's share of the aileron trim: trim_r - kari trim_a. -->
+    <fcs_function name="fwca/ap/rudder-bias-norm">
+      <function>
+        <difference>
+          <property>fwca/ap/trim/rudder-norm</property>
+          <product>
+            <property>fwca/ap/gain/yaw-kari</property>
+            <property>fwca/ap/trim/aileron-norm</property>
+          </product>
+        </difference>
+      </function>
+    </fcs_function>
   </channel>
 
-  <channel name="fwca-ap-outputs">
-    <switch name="fwca/ap/out/aileron">
-      <default value="fcs/aileron-cmd-norm"/>
-      <test logic="AND" value="fwca/ap/aileron-norm">
-        fwca/ap/enable GT 0.5
-      </test>
+  <channel name="fwca-ap-inner" execute="fwca/ap/enable">
+    <!-- Coordinated-turn bank for the commanded heading rate, atan(V psi-dot / g),
+         plus the outer loop's turn-rate integral, clipped to +-phi-max.  Every
+         step, so a new heading-rate command acts in the step it is written. -->
+    <fcs_function name="fwca/ap/phi-cmd-rad">
+      <function>
+        <sum>
+          <atan>
+            <product>
+              <property>fwca/ap/v-over-g-s</property>
+              <property>fwca/ap/psi-dot-cmd-rps</property>
+            </product>
+          </atan>
+          <property>fwca/ap/turn-int-rad</property>
+        </sum>
+      </function>
+      <clipto>
+        <min>-fwca/ap/gain/phi-max-rad</min>
+        <max>fwca/ap/gain/phi-max-rad</max>
+      </clipto>
+    </fcs_function>
+    <fcs_function name="fwca/ap/aileron-norm">
+      <function>
+        <difference>
+          <sum>
+            <property>fwca/ap/trim/aileron-norm</property>
+            <product>
+              <property>fwca/ap/gain/roll-kphi</property>
+              <difference>
+                <property>fwca/ap/phi-cmd-rad</property>
+                <property>attitude/phi-rad</property>
+              </difference>
+            </product>
+          </sum>
+          <product>
+            <property>fwca/ap/gain/roll-kp</property>
+            <property>velocities/p-rad_sec</property>
+          </product>
+        </difference>
+      </function>
+      <clipto> <min>-1</min> <max>1</max> </clipto>
       <output>fcs/aileron-cmd-norm</output>
-    </switch>
-    <switch name="fwca/ap/out/elevator">
-      <default value="fcs/elevator-cmd-norm"/>
-      <test logic="AND" value="fwca/ap/elevator-norm">
-        fwca/ap/enable GT 0.5
-      </test>
-      <output>fcs/elevator-cmd-norm</output>
-    </switch>
-    <switch name="fwca/ap/out/rudder">
-      <default value="fcs/rudder-cmd-norm"/>
-      <test logic="AND" value="fwca/ap/rudder-norm">
-        fwca/ap/enable GT 0.5
-      </test>
+    </fcs_function>
+
+    <!-- Turn coordination: sideslip PI, a yaw damper on the yaw rate in
+         excess of the coordinated-turn yaw rate g sin(phi) cos(theta) / V
+         (about minus the sideslip rate, so it damps the Dutch roll without
+         opposing the steady turn), and an aileron-rudder interconnect for
+         adverse yaw. -->
+    <!-- rudder = trim_r + kbeta beta + integral - kr (r - g sin(phi) cos(theta) / V)
+                   + kari (aileron - trim_a), with the held terms folded above. -->
+    <fcs_function name="fwca/ap/rudder-norm">
+      <function>
+        <sum>
+          <property>fwca/ap/rudder-bias-norm</property>
+          <product>
+            <property>fwca/ap/gain/yaw-kbeta</property>
+            <property>aero/beta-rad</property>
+          </product>
+          <property>fwca/ap/beta-int-norm</property>
+          <product>
+            <property>fwca/ap/gain/yaw-kari</property>
+            <property>fwca/ap/aileron-norm</property>
+          </product>
+          <difference>
+            <product>
+              <property>fwca/ap/yaw-damper-ff-norm</property>
+              <sin><property>attitude/phi-rad</property></sin>
+            </product>
+            <product>
+              <property>fwca/ap/gain/yaw-kr</property>
+              <property>velocities/r-rad_sec</property>
+            </product>
+          </difference>
+        </sum>
+      </function>
+      <clipto> <min>-1</min> <max>1</max> </clipto>
       <output>fcs/rudder-cmd-norm</output>
-    </switch>
-    <switch name="fwca/ap/out/throttle">
-      <default value="fcs/throttle-cmd-norm[0]"/>
-      <test logic="AND" value="fwca/ap/throttle-norm">
-        fwca/ap/enable GT 0.5
-      </test>
-      <output>fcs/throttle-cmd-norm[0]</output>
-    </switch>
+    </fcs_function>
+
+    <!-- Positive elevator is nose down.  Damping uses theta-dot, not q: in a
+         banked turn q = psi-dot sin(phi) is needed and must not be damped.
+         Feedforward of the extra lift of a level turn, 1/cos(phi) - 1. -->
+    <!-- elevator = trim_e - kth (theta_cmd - theta) + kq theta-dot - kff (1/cos(phi) - 1),
+         with the held terms folded above. -->
+    <fcs_function name="fwca/ap/elevator-norm">
+      <function>
+        <difference>
+          <sum>
+            <property>fwca/ap/elevator-bias-norm</property>
+            <product>
+              <property>fwca/ap/gain/pitch-kth</property>
+              <property>attitude/theta-rad</property>
+            </product>
+            <product>
+              <property>fwca/ap/gain/pitch-kq</property>
+              <property>velocities/thetadot-rad_sec</property>
+            </product>
+          </sum>
+          <quotient>
+            <property>fwca/ap/gain/pitch-kff</property>
+            <max> <cos><property>attitude/phi-rad</property></cos> <value>0.3</value> </max>
+          </quotient>
+        </difference>
+      </function>
+      <clipto> <min>-1</min> <max>1</max> </clipto>
+      <output>fcs/elevator-cmd-norm</output>
+    </fcs_function>
   </channel>
 </system>
