@@ -13,6 +13,11 @@ Parts (select with ``parts``):
   memory of dense-airspace runs at several N, each in a fresh process.
 * ``bluesky``: BlueSky's state-based detector beside fwca's detection on the
   same states (skipped with a note when ``bluesky-simulator`` is absent).
+* ``campaign``: encounter-runs per CPU second of the bundled pairwise
+  campaign's task, FDM and kinematic (:mod:`fwca_fdm.bench.goals`).
+
+``goals`` (always): each speed goal with its figure from this run and
+met / not met / not measured (:func:`fwca_fdm.bench.goals.goal_table`).
 
 The machine is shared: only ratios measured in the same run mean anything.
 """
@@ -23,10 +28,11 @@ import time
 
 import numpy as np
 
+from fwca_fdm.bench.goals import campaign_part, goal_table
 from fwca_fdm.errors import InputError
 
 #: Parts ``fwca bench --parts`` accepts, in run order.
-PARTS: tuple = ("fdm", "kinematic", "dense", "bluesky")
+PARTS: tuple = ("fdm", "kinematic", "dense", "bluesky", "campaign")
 #: Default dense sizes.
 DENSE_SIZES: tuple = (100, 1000, 5000)
 #: Largest N for BlueSky's O(N^2) Python detector by default (5,000 takes ~5 GB and tens of seconds).
@@ -143,7 +149,6 @@ def fdm_part(*, aircraft: str, rounds: int, n_steps: int, scenario: str, chunk_e
         "ratio": ratios(med),
         "median_wall": {k: round(v) for k, v in med_wall.items()},
         "ratio_wall": ratios(med_wall),
-        "goal": {"single_over_bare": 0.65, "chunk_over_bare": 0.8},
     }
 
 
@@ -176,7 +181,7 @@ def kinematic_part(*, budget_s: float = 20.0, max_encounters: int = 4096, durati
             break
         size *= 4
     return {"encounters_per_s_per_core": runs[-1]["per_s"], "uav_per_encounter": 2, "duration_s": duration_s,
-            "control_period_s": 0.1, "variant": "combined", "chunks": runs, "goal": 5000}
+            "control_period_s": 0.1, "variant": "combined", "chunks": runs}
 
 
 def dense_part(sizes, *, duration_s: float, seed: int, progress=None) -> dict:
@@ -257,5 +262,8 @@ def run_suite(parts=PARTS, *, aircraft: str = "fwca_uav", rounds: int = 3, n_ste
         out["dense"] = dense_part(dense_sizes, duration_s=dense_duration_s, seed=seed, progress=progress)
     if "bluesky" in parts:
         out["bluesky"] = bluesky_part(dense_sizes, seed=seed, python_max_n=bluesky_python_max_n, progress=progress)
+    if "campaign" in parts:
+        out["campaign"] = campaign_part(rounds=rounds, progress=progress)
+    out["goals"] = goal_table(out)
     out["wall_s"] = round(time.perf_counter() - t0, 1)
     return out

@@ -197,13 +197,13 @@ def _bench_lines(res: dict) -> list:
                   f"  (a) bare model            {m['a_bare']:>10,}",
                   f"  (b) model + autopilot     {m['b_autopilot']:>10,}   (b)/(a) = {r['autopilot_over_bare']:.3f}",
                   f"  (c) one scenario ({f['scenario']}) {m['c_single']:>10,}   (c)/(a) = {r['single_over_bare']:.3f}"
-                  f" (goal 0.65), (c)/(b) = {r['single_over_autopilot']:.3f}",
+                  f", (c)/(b) = {r['single_over_autopilot']:.3f}",
                   f"  (d) lockstep chunk ({f['chunk']['encounters']} x 2 UAV) {m['d_chunk']:>10,}   "
-                  f"(d)/(a) = {r['chunk_over_bare']:.3f} (goal 0.8), (d)/(b) = {r['chunk_over_autopilot']:.3f}"]
+                  f"(d)/(a) = {r['chunk_over_bare']:.3f}, (d)/(b) = {r['chunk_over_autopilot']:.3f}"]
     if "kinematic" in res:
         k = res["kinematic"]
         lines.append(f"Kinematic campaign: {k['encounters_per_s_per_core']:,} encounters/s per core "
-                     f"(2 UAV, {k['duration_s']:g} s; goal {k['goal']:,})")
+                     f"(2 UAV, {k['duration_s']:g} s)")
     if "dense" in res:
         lines.append(f"Dense airspace ({res['dense']['duration_s']:g} s, combined):")
         for d in res["dense"]["runs"]:
@@ -225,6 +225,16 @@ def _bench_lines(res: dict) -> list:
                     lines.append(f"  BlueSky {impl:6s} N = {rec['n']:>6,}: {x['bluesky_ms']:.1f} ms vs fwca "
                                  f"{x['fwca_detect_ms']:.2f} ms ({x['ratio_bluesky_over_fwca']}x), "
                                  f"agreement {100 * x['agreement']:.1f} %")
+    if "campaign" in res:
+        c = res["campaign"]
+        lines.append(f"Campaign task ({c['campaign']}, median of {c['rounds']} rounds, {c['unit']}):")
+        for model in ("fdm", "kinematic"):
+            lines.append(f"  {model:9s} {c[model]['median_runs_per_cpu_s']:>12,.1f}  "
+                         f"({c[model]['encounters']} encounters x {len(c[model]['variants'])} variants)")
+    lines.append("Goals:")
+    for g in res.get("goals", []):
+        fig = "-" if g["figure"] is None else f"{g['figure']:,.3f}"
+        lines.append(f"  {g['goal']:34s} {fig:>12s}  >= {g['minimum']:<8g} {g['status']}")
     return lines
 
 
@@ -286,8 +296,8 @@ def _add_parsers(sub) -> None:
 
     p = sub.add_parser("bench", help="speed: FDM ratios to bare stepping, kinematic campaign, dense airspace, "
                                      "BlueSky")
-    p.add_argument("--parts", default="fdm,kinematic,dense,bluesky",
-                   help="comma-separated subset of fdm,kinematic,dense,bluesky")
+    p.add_argument("--parts", default="fdm,kinematic,dense,bluesky,campaign",
+                   help="comma-separated subset of fdm,kinematic,dense,bluesky,campaign")
     p.add_argument("--aircraft", default="fwca_uav")
     p.add_argument("--rounds", type=int, default=3, help="interleaved FDM rounds (medians)")
     p.add_argument("--steps", type=int, default=60_000, help="FDM steps per (a)/(b) sample")

@@ -335,7 +335,11 @@ def _margins(ct, L):
     phugoid) also have a lower margin (gain reduction that destabilises),
     reported separately.
     """
-    gm, pm, sm, wpc, wgc, wms = ct.stability_margins(L, returnall=True)
+    # The stability-margin search (unused here) evaluates the loop's polynomial
+    # at very large candidate frequencies, which overflows for the order the
+    # hold delays add; gain and phase margins are found separately.
+    with np.errstate(over="ignore"):
+        gm, pm, sm, wpc, wgc, wms = ct.stability_margins(L, returnall=True)
     gm = np.atleast_1d(np.asarray(gm, float))
     pm = np.atleast_1d(np.asarray(pm, float))
     wgc = np.atleast_1d(np.asarray(wgc, float))
