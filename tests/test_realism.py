@@ -59,12 +59,14 @@ def _hash(*arrays) -> str:
 
 # ---------------------------------------------------------------------------
 # ideal == the code before realism existed (regression pins, measured on main
-# at a7188e5 before any realism change; bit-for-bit)
+# at a7188e5 before any realism change; bit-for-bit).  Re-measured on i18 with
+# the two-rate autopilot (outer loops every 12th FDM step): the final north
+# moved 855.5367 -> 853.6525 m (crossing_90) and 915.9697 -> 915.9219 m (head_on).
 # ---------------------------------------------------------------------------
 
 _PINS = {
-    "crossing_90": ("98252d55867abb4fb14b523cbf01049de065e35fd4397a22493b4f15603cbc49", 855.5367361837391),
-    "head_on": ("2307cd580d30827225c9bd93fa2b5a81bff27c1d3275d4dda358890b06bae385", 915.9696845410496),
+    "crossing_90": ("6ce252adfc2abf17ba437cf707d530998185b1e74c82a8b728142319ae93989f", 853.6525287774307),
+    "head_on": ("1a1a85142acfbe939e8b057e1e65d45cb7a624aa75013c8974faaea2c3dd7610", 915.9219234066668),
 }
 
 
@@ -85,9 +87,10 @@ def test_ideal_reproduces_the_runs_from_before_realism(name, how):
 
 def test_ideal_turn_reversal_is_bit_identical_to_before(cfg):
     log = simulate_step_reversal(cfg, hold_s=6.0)
-    assert float(log["altitude_m"][-1]) == 99.92443288317509
+    # re-measured with the two-rate autopilot (was 99.92443288317509)
+    assert float(log["altitude_m"][-1]) == 99.92709703857926
     assert _hash(*(log[k] for k in ("psi_dot_rps", "phi_rad", "altitude_m", "airspeed_mps", "alpha_rad"))) == \
-        "59babe912e27993b81c8586e948fd7b0c343a10c65b13d348e5abe475f4eae9d"
+        "b99caf114e43bf44c86d976816184e7f557d6263ac9501d8ad67c71226e49bd0"
 
 
 # ---------------------------------------------------------------------------

@@ -675,14 +675,6 @@ def arm_autopilot(fdm, *, altitude_ref_m: float, speed_ref_mps: float, psi_dot_c
     fdm[P.AP_SPEED_REF_MPS] = speed_ref_mps
     fdm[P.AP_PSI_DOT_CMD_RPS] = psi_dot_cmd_rps
     fdm[P.AP_ENABLE] = 1.0
-    # One frame with integration suspended (the state does not move): every
-    # channel computes its outputs at the trim state, so the outer loop's held
-    # outputs are valid from the first step (it first runs at step execrate).
-    fdm.suspend_integration()
-    try:
-        fdm.run()
-    finally:
-        fdm.resume_integration()
 
 
 _STATE_FIELDS = tuple(f.name for f in fields(AircraftState))

@@ -1,14 +1,18 @@
 """Autopilot loop analysis on JSBSim's linearisation, and nonlinear checks.
 
 The linear model is ``jsbsim.FGLinearization`` at the level trim (autopilot
-disabled, so its switches pass the perturbed commands through).  The
+disabled, so its channels do not run and the perturbed commands reach the
+airframe).  The
 controller is the small-perturbation form of ``fwca_autopilot.xml`` about
 wings-level flight (the turn-rate integrator is gated off during transients
 and is left out).  Each loop is broken at its actuator input (roll: aileron,
 pitch: elevator, airspeed: throttle) or at the pitch command (altitude), with
 all other loops closed, and ``control.stability_margins`` gives gain/phase
 margins.  Margins are given with a one-FDM-step transport delay (Pade, the
-discrete implementation), additionally with a generic 0.05 s first-order
+discrete implementation) plus, on what a channel run every n FDM steps holds
+(``execrate``, read from the system file: the outer channel's throttle, pitch
+command and sideslip integral), the hold's extra average delay (n - 1)/2
+steps; additionally with a generic 0.05 s first-order
 servo on every surface (the robustness check made before the aircraft had
 actuator models), and for each realism level of the aircraft
 (:mod:`fwca_fdm.jsbsim.realism`): re-linearised with that level's propeller
@@ -560,13 +564,16 @@ def write_autopilot_report(aircraft: str, out_dir: pathlib.Path) -> dict:
         "alpha_stall_deg": config.alpha_stall_deg,
         "trim": info["trim"],
         "closed_loop_max_real_pole": info["closed_loop_max_real_pole"],
+        "execrates": info["execrates"],
         "loops": [asdict(m) for m in margins],
         "step": asdict(step),
         "reversal": asdict(rev),
         "stall_margin_deg": config.alpha_stall_deg - max(turn_alpha, rev.alpha_max_deg),
         "realism_levels": by_level,
         "gains": asdict(config.gains),
-        "notes": (f"margins with a {1000 / FDM_RATE_HZ:.2f} ms (one FDM step) delay; *_servo_* also with a "
+        "notes": (f"margins with a {1000 / FDM_RATE_HZ:.2f} ms (one FDM step) delay, plus (n - 1)/2 FDM steps on "
+                  f"what a channel run every n steps holds (execrates {info['execrates']}: the outer channel's "
+                  f"throttle, pitch command and sideslip integral); *_servo_* also with a "
                   f"{SERVO_TAU_S} s first-order servo on every surface; *_nominal_* / *_degraded_* re-linearised "
                   f"with that realism level's propeller and with its servo lag on every surface and ESC lag on the "
                   f"throttle (rate limits, deadband and sensors only in the nonlinear runs); times measured from "

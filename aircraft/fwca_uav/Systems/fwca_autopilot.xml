@@ -8,26 +8,32 @@
   gains/trim values once per aircraft (fwca/ap/gain/*, fwca/ap/trim/*), so
   the same file serves several airframes.
 
-  Two rate groups, as in a real autopilot:
+  Rate groups, as in a real autopilot:
   * fwca-ap-outer (execrate 12: every 12th FDM step, 10 Hz at the 120 Hz FDM,
     once per 0.1 s control period) runs the slow outer loops: altitude -> pitch
-    command, airspeed -> throttle, and the turn-rate integrator.  Its outputs
-    are held between runs (zero-order hold; the design tool models the hold as
-    half a sample of delay, fwca_fdm.jsbsim.autopilot_design).  JSBSim gives
-    an execrate channel's integrators dt = FDM step x execrate.
+    command, airspeed -> throttle, and the turn-rate and sideslip integrals.
+    Its outputs are held between runs (zero-order hold; the design tool models
+    the hold as half a sample of delay, fwca_fdm.jsbsim.autopilot_design).
+    JSBSim gives an execrate channel's integrators dt = FDM step x execrate,
+    taking the FDM step at load time (fwca_fdm.jsbsim.aircraft.new_fdm sets it
+    before the load).
+  * fwca-ap-factors (execrate 12) holds the state-only factors of the inner
+    loop, V / g and g cos(theta) / V.  It is not gated: it also runs during
+    trim, so the factors hold their trim values when the autopilot is armed.
   * fwca-ap-inner (every FDM step) runs the attitude loops: coordinated-turn
     bank command, roll, pitch and turn coordination, written straight to the
     fcs/*-cmd-norm commands.
   The outer loop hands the inner loop deviations from trim (fwca/ap/dtheta-cmd-rad,
-  fwca/ap/turn-int-rad), which are 0 until its first run, so the first steps
-  after arming hold the trim attitude.
+  fwca/ap/turn-int-rad, fwca/ap/beta-int-norm), which are 0 until its first run
+  at step 12 after arming, so the first steps hold the trim attitude.
 
-  Both channels run only while fwca/ap/enable is 1 (execute=): a <system> also
-  runs during trim, and a disabled autopilot leaves the commands and its
-  integrators alone, so trim is not disturbed and the integrators start from
-  0 when the autopilot is armed after trim (it is armed once per aircraft).
-  Integrators are frozen while their loop is saturated (<trigger>; clipto
-  alone only clips the output and lets the state wind up).
+  The outer and inner channels run only while fwca/ap/enable is 1 (execute=):
+  a <system> also runs during trim, and a disabled autopilot leaves the
+  commands and its integrators alone, so trim is not disturbed and the
+  integrators start from 0 when the autopilot is armed after trim (it is
+  armed once per aircraft).  Integrators are frozen while their loop is
+  saturated (<trigger>; clipto alone only clips the output and lets the state
+  wind up).
 -->
 <system name="fwca_autopilot">
   <property value="0">fwca/ap/enable</property>
@@ -63,6 +69,32 @@
   <property value="0">fwca/ap/gain/yaw-kr</property>
   <property value="0">fwca/ap/gain/yaw-kari</property>
 
+
+  <!-- State-only factors of the inner loop, every 12th FDM step.  Not gated by
+       fwca/ap/enable, so they also run during trim and hold trim values when
+       the autopilot is armed; they write nothing but these two properties. -->
+  <channel name="fwca-ap-factors" execrate="12">
+    <fcs_function name="fwca/ap/v-over-g-s">
+      <function>
+        <quotient>
+          <product> <value>0.3048</value> <property>velocities/vt-fps</property> </product>
+          <value>9.80665</value>
+        </quotient>
+      </function>
+    </fcs_function>
+    <!-- Coordinated-turn yaw rate per unit sin(phi), g cos(theta) / V. -->
+    <fcs_function name="fwca/ap/turn-yaw-rate-per-sin-phi-rps">
+      <function>
+        <quotient>
+          <product> <value>9.80665</value> <cos><property>attitude/theta-rad</property></cos> </product>
+          <max>
+            <product> <value>0.3048</value> <property>velocities/vt-fps</property> </product>
+            <value>1.0</value>
+          </max>
+        </quotient>
+      </function>
+    </fcs_function>
+  </channel>
 
   <channel name="fwca-ap-outer" execrate="12" execute="fwca/ap/enable">
     <!-- Turn-rate integrator: integrates only near steady state, frozen while
@@ -234,14 +266,6 @@
       <clipto> <min>0</min> <max>1</max> </clipto>
       <output>fcs/throttle-cmd-norm[0]</output>
     </fcs_function>
-    <fcs_function name="fwca/ap/v-over-g-s">
-      <function>
-        <quotient>
-          <product> <value>0.3048</value> <property>velocities/vt-fps</property> </product>
-          <value>9.80665</value>
-        </quotient>
-      </function>
-    </fcs_function>
     <!-- Sideslip integral of the turn coordination (slow: its gain is small). -->
     <pid name="fwca/ap/beta-int-norm">
       <input>aero/beta-rad</input>
@@ -250,53 +274,6 @@
       <kd>0</kd>
       <clipto> <min>-0.3</min> <max>0.3</max> </clipto>
     </pid>
-    <!-- Held factors of the inner loop (trim terms and gains folded, so the
-         every-step functions stay short). -->
-    <!-- Yaw-damper gain times the coordinated-turn yaw rate per unit sin(phi), kr g cos(theta) / V. -->
-    <fcs_function name="fwca/ap/yaw-damper-ff-norm">
-      <function>
-        <quotient>
-          <product>
-            <property>fwca/ap/gain/yaw-kr</property>
-            <value>9.80665</value>
-            <cos><property>attitude/theta-rad</property></cos>
-          </product>
-          <max>
-            <product> <value>0.3048</value> <property>velocities/vt-fps</property> </product>
-            <value>1.0</value>
-          </max>
-        </quotient>
-      </function>
-    </fcs_function>
-    <!-- Elevator terms held between runs: trim - kth (trim pitch + pitch command deviation) + kff. -->
-    <fcs_function name="fwca/ap/elevator-bias-norm">
-      <function>
-        <sum>
-          <property>fwca/ap/trim/elevator-norm</property>
-          <product>
-            <value>-1</value>
-            <property>fwca/ap/gain/pitch-kth</property>
-            <sum>
-              <property>fwca/ap/trim/theta-rad</property>
-              <property>fwca/ap/dtheta-cmd-rad</property>
-            </sum>
-          </product>
-          <property>fwca/ap/gain/pitch-kff</property>
-        </sum>
-      </function>
-    </fcs_function>
-    <!-- Rudder trim net of the interconnect's share of the aileron trim: trim_r - kari trim_a. -->
-    <fcs_function name="fwca/ap/rudder-bias-norm">
-      <function>
-        <difference>
-          <property>fwca/ap/trim/rudder-norm</property>
-          <product>
-            <property>fwca/ap/gain/yaw-kari</property>
-            <property>fwca/ap/trim/aileron-norm</property>
-          </product>
-        </difference>
-      </function>
-    </fcs_function>
   </channel>
 
   <channel name="fwca-ap-inner" execute="fwca/ap/enable">
@@ -348,12 +325,10 @@
          (about minus the sideslip rate, so it damps the Dutch roll without
          opposing the steady turn), and an aileron-rudder interconnect for
          adverse yaw. -->
-    <!-- rudder = trim_r + kbeta beta + integral - kr (r - g sin(phi) cos(theta) / V)
-                   + kari (aileron - trim_a), with the held terms folded above. -->
     <fcs_function name="fwca/ap/rudder-norm">
       <function>
         <sum>
-          <property>fwca/ap/rudder-bias-norm</property>
+          <property>fwca/ap/trim/rudder-norm</property>
           <product>
             <property>fwca/ap/gain/yaw-kbeta</property>
             <property>aero/beta-rad</property>
@@ -361,18 +336,21 @@
           <property>fwca/ap/beta-int-norm</property>
           <product>
             <property>fwca/ap/gain/yaw-kari</property>
-            <property>fwca/ap/aileron-norm</property>
+            <difference>
+              <property>fwca/ap/aileron-norm</property>
+              <property>fwca/ap/trim/aileron-norm</property>
+            </difference>
           </product>
-          <difference>
-            <product>
-              <property>fwca/ap/yaw-damper-ff-norm</property>
-              <sin><property>attitude/phi-rad</property></sin>
-            </product>
-            <product>
-              <property>fwca/ap/gain/yaw-kr</property>
+          <product>
+            <property>fwca/ap/gain/yaw-kr</property>
+            <difference>
+              <product>
+                <property>fwca/ap/turn-yaw-rate-per-sin-phi-rps</property>
+                <sin><property>attitude/phi-rad</property></sin>
+              </product>
               <property>velocities/r-rad_sec</property>
-            </product>
-          </difference>
+            </difference>
+          </product>
         </sum>
       </function>
       <clipto> <min>-1</min> <max>1</max> </clipto>
@@ -382,16 +360,21 @@
     <!-- Positive elevator is nose down.  Damping uses theta-dot, not q: in a
          banked turn q = psi-dot sin(phi) is needed and must not be damped.
          Feedforward of the extra lift of a level turn, 1/cos(phi) - 1. -->
-    <!-- elevator = trim_e - kth (theta_cmd - theta) + kq theta-dot - kff (1/cos(phi) - 1),
-         with the held terms folded above. -->
     <fcs_function name="fwca/ap/elevator-norm">
       <function>
         <difference>
           <sum>
-            <property>fwca/ap/elevator-bias-norm</property>
+            <property>fwca/ap/trim/elevator-norm</property>
+            <property>fwca/ap/gain/pitch-kff</property>
             <product>
               <property>fwca/ap/gain/pitch-kth</property>
-              <property>attitude/theta-rad</property>
+              <difference>
+                <property>attitude/theta-rad</property>
+                <sum>
+                  <property>fwca/ap/trim/theta-rad</property>
+                  <property>fwca/ap/dtheta-cmd-rad</property>
+                </sum>
+              </difference>
             </product>
             <product>
               <property>fwca/ap/gain/pitch-kq</property>
