@@ -112,15 +112,18 @@ def bench_fdm_chunk(n_encounters: int = 40, duration_s: float = 20.0, variant: s
 
 def fdm_part(*, aircraft: str, rounds: int, n_steps: int, scenario: str, chunk_encounters: int,
              progress=None) -> dict:
-    """Interleaved rounds of (a) bare, (b) autopilot, (c) single scenario, (d) lockstep chunk."""
-    from fwca_fdm.jsbsim.bench_fdm import bench_autopilot, bench_bare
+    """Interleaved rounds of (a) bare and (b) autopilot (stepped in alternating slices), (c) single scenario,
+    (d) lockstep chunk."""
+    from fwca_fdm.jsbsim.bench_fdm import bench_bare_and_autopilot
 
     samples = {"a_bare": [], "b_autopilot": [], "c_single": [], "d_chunk": []}
     wall = {k: [] for k in samples}
     for r in range(rounds):
-        for key, fn in (("a_bare", lambda c: bench_bare(aircraft, n_steps, clock=c)),
-                        ("b_autopilot", lambda c: bench_autopilot(aircraft, n_steps, clock=c)),
-                        ("c_single", lambda c: bench_single_scenario(scenario, clock=c)),
+        # (a) and (b) in alternating slices: their ratio is the autopilot's cost, not the load's.
+        for key, (cpu_rate, wall_rate) in bench_bare_and_autopilot(aircraft, n_steps).items():
+            samples[key].append(cpu_rate)
+            wall[key].append(wall_rate)
+        for key, fn in (("c_single", lambda c: bench_single_scenario(scenario, clock=c)),
                         ("d_chunk", lambda c: bench_fdm_chunk(chunk_encounters, clock=c))):
             clock = DualClock()
             rate = fn(clock)

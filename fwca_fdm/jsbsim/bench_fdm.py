@@ -6,6 +6,8 @@ would still evaluate all its components).  ``bench_autopilot`` steps the
 normal model with the autopilot enabled, writing one heading-rate command
 every 12 steps through a cached property node, in a bare Python loop.
 Both start from the same level trim.  Timing uses ``time.perf_counter``.
+``bench_bare_and_autopilot`` steps the two in alternating slices (what
+``fwca bench`` uses: on a shared machine the load then falls on both alike).
 """
 from __future__ import annotations
 
@@ -86,6 +88,55 @@ def bench_autopilot(aircraft: str, n_steps: int, *, clock=time.perf_counter) -> 
         for _ in range(_STEPS_PER_COMMAND):
             run()
     return n_cmd * _STEPS_PER_COMMAND / (clock() - t0)
+
+
+#: FDM steps each of the paired models flies before the other takes its turn.
+PAIR_SLICE_STEPS = 25 * _STEPS_PER_COMMAND
+
+
+def bench_bare_and_autopilot(aircraft: str, n_steps: int) -> dict:
+    """:func:`bench_bare` and :func:`bench_autopilot` stepped in alternating slices, in one process.
+
+    Both models are trimmed first; then each flies ``PAIR_SLICE_STEPS``
+    steps in turn until both have flown ``n_steps``, so a load change on a
+    shared machine falls on both rates alike (their ratio is what matters).
+
+    Returns
+    -------
+    rates : dict
+        ``{"a_bare": (cpu, wall), "b_autopilot": (cpu, wall)}``, aircraft-steps
+        per CPU second and per wall-clock second.
+    """
+    config = load_aircraft_config(aircraft)
+    bare = _trimmed(config, with_autopilot=False)
+    ap = _trimmed(config, with_autopilot=True)
+    apply_gains(ap, config.gains)
+    arm_autopilot(ap, altitude_ref_m=ap[P.POS_H_SL_M], speed_ref_mps=config.cruise_speed_mps)
+    set_cmd = ap.get_property_manager().get_node(P.AP_PSI_DOT_CMD_RPS).set_double_value
+    w = config.omega_max_rps
+    n_slices = max(1, n_steps // PAIR_SLICE_STEPS)
+    cpu = {"a_bare": 0.0, "b_autopilot": 0.0}
+    wall = dict(cpu)
+    k = 0
+    for _ in range(n_slices):
+        run = bare.run
+        c0, w0 = time.process_time(), time.perf_counter()
+        for _ in range(PAIR_SLICE_STEPS):
+            run()
+        cpu["a_bare"] += time.process_time() - c0
+        wall["a_bare"] += time.perf_counter() - w0
+        run = ap.run
+        c0, w0 = time.process_time(), time.perf_counter()
+        for _ in range(PAIR_SLICE_STEPS // _STEPS_PER_COMMAND):
+            # the same square wave of turn reversals as bench_autopilot
+            set_cmd(w if (k // 50) % 2 == 0 else -w)
+            k += 1
+            for _ in range(_STEPS_PER_COMMAND):
+                run()
+        cpu["b_autopilot"] += time.process_time() - c0
+        wall["b_autopilot"] += time.perf_counter() - w0
+    steps = n_slices * PAIR_SLICE_STEPS
+    return {key: (steps / cpu[key], steps / wall[key]) for key in cpu}
 
 
 def bench_harness(aircraft: str, n_steps: int) -> float:
