@@ -58,13 +58,15 @@ def _make(cfg, realism=None, speed=19.0, seed=1):
 # ideal == the code before realism existed. The truth is a same-process run
 # with realism switched off at the aircraft (``realism=None``: the shipped
 # model, no navigation filter), compared array for array, bit for bit. The
-# values measured on main at a7188e5 (before any realism change) stay as
+# values measured with the ideal aircraft stay as
 # regression pins with a tolerance: another CPU or math library changes the
 # last bits of a 6-DOF run, and they grow over a flight, but far below 1 mm.
 # ---------------------------------------------------------------------------
 
 #: measured final north position of UAV 0 (paper variant, fdm), m
-_PINS = {"crossing_90": 855.5367361837391, "head_on": 915.9696845410496}
+# re-measured with the two-rate autopilot (outer loops every 12th FDM step, i18):
+# 855.5367 -> 853.6525 m (crossing_90), 915.9697 -> 915.9219 m (head_on)
+_PINS = {"crossing_90": 853.6525287774307, "head_on": 915.9219234066668}
 _PIN_TOL_M = 1e-3
 
 
@@ -128,8 +130,8 @@ def test_ideal_turn_reversal_is_deterministic(cfg):
     b = simulate_step_reversal(cfg, hold_s=6.0)
     for k in keys:
         assert a[k].tobytes() == b[k].tobytes(), k
-    # regression pin (measured on main at a7188e5), with the tolerance above
-    assert float(a["altitude_m"][-1]) == pytest.approx(99.92443288317509, abs=_PIN_TOL_M)
+    # regression pin, with the tolerance above (two-rate autopilot; was 99.92443288317509)
+    assert float(a["altitude_m"][-1]) == pytest.approx(99.92709703857926, abs=_PIN_TOL_M)
 
 
 # ---------------------------------------------------------------------------

@@ -13,6 +13,11 @@ Parts (select with ``parts``):
   memory of dense-airspace runs at several N, each in a fresh process.
 * ``bluesky``: BlueSky's state-based detector beside fwca's detection on the
   same states (skipped with a note when ``bluesky-simulator`` is absent).
+* ``campaign``: encounter-runs per CPU second of the bundled pairwise
+  campaign's task, FDM and kinematic (:mod:`fwca_fdm.bench.goals`).
+
+``goals`` (always): each speed goal with its figure from this run and
+met / not met / not measured (:func:`fwca_fdm.bench.goals.goal_table`).
 
 The machine is shared: only ratios measured in the same run mean anything.
 """
@@ -23,11 +28,12 @@ import time
 
 import numpy as np
 
+from fwca_fdm.bench.goals import campaign_part, goal_table
 from fwca_fdm.errors import InputError
 from fwca_fdm.jsbsim.config import AircraftError, load_aircraft_config
 
 #: Parts ``fwca bench --parts`` accepts, in run order.
-PARTS: tuple = ("fdm", "kinematic", "dense", "bluesky")
+PARTS: tuple = ("fdm", "kinematic", "dense", "bluesky", "campaign")
 #: Default dense sizes.
 DENSE_SIZES: tuple = (100, 1000, 5000)
 #: Largest N for BlueSky's O(N^2) Python detector by default (5,000 takes ~5 GB and tens of seconds).
@@ -109,15 +115,18 @@ def bench_fdm_chunk(n_encounters: int = 40, duration_s: float = 20.0, variant: s
 
 def fdm_part(*, aircraft: str, rounds: int, n_steps: int, scenario: str, chunk_encounters: int,
              progress=None) -> dict:
-    """Interleaved rounds of (a) bare, (b) autopilot, (c) single scenario, (d) lockstep chunk."""
-    from fwca_fdm.jsbsim.bench_fdm import bench_autopilot, bench_bare
+    """Interleaved rounds of (a) bare and (b) autopilot (stepped in alternating slices), (c) single scenario,
+    (d) lockstep chunk."""
+    from fwca_fdm.jsbsim.bench_fdm import bench_bare_and_autopilot
 
     samples = {"a_bare": [], "b_autopilot": [], "c_single": [], "d_chunk": []}
     wall = {k: [] for k in samples}
     for r in range(rounds):
-        for key, fn in (("a_bare", lambda c: bench_bare(aircraft, n_steps, clock=c)),
-                        ("b_autopilot", lambda c: bench_autopilot(aircraft, n_steps, clock=c)),
-                        ("c_single", lambda c: bench_single_scenario(scenario, clock=c)),
+        # (a) and (b) in alternating slices: their ratio is the autopilot's cost, not the load's.
+        for key, (cpu_rate, wall_rate) in bench_bare_and_autopilot(aircraft, n_steps).items():
+            samples[key].append(cpu_rate)
+            wall[key].append(wall_rate)
+        for key, fn in (("c_single", lambda c: bench_single_scenario(scenario, clock=c)),
                         ("d_chunk", lambda c: bench_fdm_chunk(chunk_encounters, clock=c))):
             clock = DualClock()
             rate = fn(clock)
@@ -146,7 +155,6 @@ def fdm_part(*, aircraft: str, rounds: int, n_steps: int, scenario: str, chunk_e
         "ratio": ratios(med),
         "median_wall": {k: round(v) for k, v in med_wall.items()},
         "ratio_wall": ratios(med_wall),
-        "goal": {"single_over_bare": 0.65, "chunk_over_bare": 0.8},
     }
 
 
@@ -179,7 +187,7 @@ def kinematic_part(*, budget_s: float = 20.0, max_encounters: int = 4096, durati
             break
         size *= 4
     return {"encounters_per_s_per_core": runs[-1]["per_s"], "uav_per_encounter": 2, "duration_s": duration_s,
-            "control_period_s": 0.1, "variant": "combined", "chunks": runs, "goal": 5000}
+            "control_period_s": 0.1, "variant": "combined", "chunks": runs}
 
 
 def dense_part(sizes, *, duration_s: float, seed: int, progress=None) -> dict:
@@ -271,5 +279,8 @@ def run_suite(parts=PARTS, *, aircraft: str = "fwca_uav", rounds: int = 3, n_ste
         out["dense"] = dense_part(dense_sizes, duration_s=dense_duration_s, seed=seed, progress=progress)
     if "bluesky" in parts:
         out["bluesky"] = bluesky_part(dense_sizes, seed=seed, python_max_n=bluesky_python_max_n, progress=progress)
+    if "campaign" in parts:
+        out["campaign"] = campaign_part(rounds=rounds, progress=progress)
+    out["goals"] = goal_table(out)
     out["wall_s"] = round(time.perf_counter() - t0, 1)
     return out

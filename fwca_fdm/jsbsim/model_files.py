@@ -124,6 +124,10 @@ def new_fdm(config: AircraftConfig, fdm_rate_hz: float, *, root: Path | None = N
         try:
             fdm = jsbsim.FGFDMExec(str(root.parent), None)
             fdm.set_debug_level(0)
+            # Before the load: each FCS component takes its dt (x its channel's
+            # execrate) from the FDM step at load time, so a later set_dt alone
+            # leaves every integrator and filter on JSBSim's default 1/120 s.
+            fdm.set_dt(1.0 / float(fdm_rate_hz))
             ok = fdm.load_model_with_paths(
                 config.model, str(root), str(default_root / "engine"), str(default_root / "systems")
             )
