@@ -275,7 +275,7 @@ def test_report_top_names_are_every_name_the_report_writes_at_its_top():
 
     import inspect
 
-    source = inspect.getsource(build.build_report)
+    source = inspect.getsource(build.write_report)
     written = set(re.findall(r'tmp / "([^"/]+)"', source))
     linked = {pattern.split("/")[0] for pattern, _ in build.MORE_REPORTS}
     assert written | linked | {baselines.FIGURE_NAME, "autopilot"} == set(REPORT_TOP_NAMES)
