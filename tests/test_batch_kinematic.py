@@ -124,6 +124,7 @@ def test_retiring_recovered_encounters_changes_nothing(monkeypatch):
     scs = to_scenarios(cfg, enc)
     scs = [scs[i] for i in np.flatnonzero(np.abs(enc.miss_m[:, 0]) < 60.0)[:12]]
     retired = []
+    monkeypatch.setattr(bk, "use_kernel", lambda law, engine: False)  # the numpy chunk's retirement
     real = bk.recovered
     monkeypatch.setattr(bk, "recovered", lambda *a, **k: retired.append(int(real(*a, **k).sum())) or real(*a, **k))
     for vname in ("paper", "combined"):

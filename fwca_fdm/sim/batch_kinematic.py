@@ -30,6 +30,7 @@ from fwca_fdm.scenario.schema import Scenario
 from fwca_fdm.sim.guidance import PathSet, advance_segments, cross_track_m, l1_command, l1_command_line
 from fwca_fdm.sim.base import first_non_finite, period_channels
 from fwca_fdm.sim.flown import flown_params
+from fwca_fdm.sim.kernel import Engine, fly_chunk_kernel, use_kernel
 from fwca_fdm.sim.kinematic import arc_samples
 from fwca_fdm.sim.outcome import Outcome
 from fwca_fdm.sim.pipeline import PerfectBroadcast
@@ -216,7 +217,7 @@ _RETIRE_EVERY = 10
 
 
 def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: float, l1_m: float,
-              *, log_rate_hz: float = LOG_RATE_HZ) -> dict:
+              *, log_rate_hz: float = LOG_RATE_HZ, engine: Engine = Engine.AUTO) -> dict:
     """Fly E encounters at once in the kinematic model with perfect broadcast.
 
     Work is skipped only where it cannot change a result (beyond rounding):
@@ -254,12 +255,17 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
         L1 guidance look-ahead.
     log_rate_hz : float, Hz
         Sub-sampling rate for the separation minimum and the deviation.
+    engine : Engine
+        ``AUTO``: the compiled kernel (:mod:`fwca_fdm.sim.kernel`) where it flies the law, else
+        this numpy code (the reference); ``KERNEL`` refuses a law the kernel does not fly; ``NUMPY``.
 
     Returns
     -------
     fields : dict of str -> ndarray, shape (E, ...)
         The :class:`~fwca_fdm.sim.batch.BatchResult` fields.
     """
+    if use_kernel(law, engine):
+        return fly_chunk_kernel(chunk, params, law, duration_s, l1_m, log_rate_hz, numpy_path=fly_chunk_numpy)
     e, n = chunk.shape
     grid = TimeGrid.of(duration_s, params.control_period_s, log_rate_hz)
     period, n_sub, n_periods = grid.period_s, grid.n_sub, grid.n_periods
@@ -451,6 +457,12 @@ def fly_chunk(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: fl
         "danger_time_s": danger_count * params.control_period_s,
         "max_deviation_m": max_dev,
     }
+
+
+def fly_chunk_numpy(chunk: KinematicChunk, params: LawParams, law: Law, duration_s: float, l1_m: float,
+                    *, log_rate_hz: float = LOG_RATE_HZ) -> dict:
+    """:func:`fly_chunk` on the numpy reference (``engine=Engine.NUMPY``)."""
+    return fly_chunk(chunk, params, law, duration_s, l1_m, log_rate_hz=log_rate_hz, engine=Engine.NUMPY)
 
 
 def fly_batch(scenarios: Sequence[Scenario], law: Law, reference) -> BatchResult:

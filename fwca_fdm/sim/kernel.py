@@ -1,0 +1,450 @@
+"""The compiled driver of the kinematic chunk: the same stages as the numpy chunk, one encounter at a time.
+
+:func:`~fwca_fdm.sim.batch_kinematic.fly_chunk` flies a chunk either on numpy arrays (the
+reference) or here (:class:`Engine`). This driver runs the stages of
+:mod:`fwca_fdm.sim.kernel_stages` (L1 guidance, the paper's law and its variants, the exact arc
+of eq. 1) and the chunk's accumulators (sampled separation minima with their neighbouring
+samples and the closed-form refinement of :func:`~fwca_fdm.sim.separation.refine_minima`,
+largest cross-track deviation, danger time) in compiled code, with the numpy chunk's skips:
+
+* the law is consulted only with a pair within R_c^o or a latched threat;
+* a pair's 100 Hz samples are computed only where they can lower its minimum (the same lower
+  bound and monotone-approach test as the numpy chunk), a UAV's only where they can raise its
+  deviation (the sagitta bound on one-segment paths);
+* an encounter stops once :func:`_retired` proves the rest of its flight changes no result
+  (the numpy chunk's test, :func:`~fwca_fdm.sim.retirement.recovered`).
+
+It returns the same fields as the numpy chunk, equal to them to rounding (1e-9 m). An encounter
+whose state turns non-finite is flown again by the numpy chunk (its failure reason is the
+reference's). Laws the kernel does not compile (the baselines, a variant with an unknown rule)
+are named by :func:`kernel_refusal` and fly the numpy chunk.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import fields, replace
+from enum import Enum
+
+import numpy as np
+from numba import njit
+
+from fwca_fdm.errors import InputError
+from fwca_fdm.law.params import LawParams
+from fwca_fdm.law.rules import BufferCommand, HeadingShare, MultiRule, TieRule, TurnRule
+from fwca_fdm.law.variants import Variant
+from fwca_fdm.sim import kernel_stages as ks
+from fwca_fdm.sim.guidance import PathSet
+from fwca_fdm.sim.outcome import Outcome
+from fwca_fdm.sim.timegrid import LOG_RATE_HZ, TimeGrid
+
+
+class Engine(Enum):
+    """How :func:`~fwca_fdm.sim.batch_kinematic.fly_chunk` flies a chunk."""
+
+    AUTO = "auto"      # the compiled kernel where it supports the law, else numpy
+    KERNEL = "kernel"  # the compiled kernel; a law it does not support is refused (InputError)
+    NUMPY = "numpy"    # the numpy reference
+
+
+_TURN = {TurnRule.PRINTED: ks.TURN_PRINTED, TurnRule.AWAY: ks.TURN_AWAY, TurnRule.GEOMETRIC: ks.TURN_GEOMETRIC}
+_TIE = {TieRule.PRINTED: ks.TIE_PRINTED, TieRule.SNAP: ks.TIE_SNAP}
+_BUFFER = {BufferCommand.STRAIGHT: ks.BUFFER_STRAIGHT, BufferCommand.PATH: ks.BUFFER_PATH,
+           BufferCommand.HOLD: ks.BUFFER_HOLD}
+_MULTI = {MultiRule.MIN: ks.MULTI_MIN, MultiRule.MAX: ks.MULTI_MAX}
+_SHARE = {HeadingShare.HALF: ks.SHARE_HALF, HeadingShare.FULL: ks.SHARE_FULL}
+#: Variant fields the kernel flies: the rules compiled in law_step, and those that act through
+#: the flown parameters (conflict_radius, miss_margin_m: already in ``params``) or only name the variant
+_COMPILED = {"turn": _TURN, "tie": _TIE, "buffer_command": _BUFFER, "multi": _MULTI, "heading_share": _SHARE}
+_THROUGH_PARAMS = {"name", "summary", "departs_from", "avoidance", "tie_tolerance_rad", "horizon_s",
+                   "conflict_radius", "miss_margin_m"}
+
+
+def kernel_refusal(law) -> str:
+    """Why the compiled kernel cannot fly ``law`` ("" when it can).
+
+    It flies :class:`~fwca_fdm.law.variants.Variant` objects (not subclasses, whose ``decide``
+    may differ) whose every rule is compiled; a field it does not know must keep its default.
+    """
+    if type(law) is not Variant:
+        return (f"law {getattr(law, 'name', law)!r} is not a variant of the paper's law: the compiled "
+                "kernel flies Algorithm 1 only (the baselines fly the numpy chunk)")
+    for f in fields(Variant):
+        value = getattr(law, f.name)
+        if f.name in _COMPILED:
+            if value not in _COMPILED[f.name]:
+                return f"variant {law.name!r}: {f.name} = {value!r} is not compiled in the kernel"
+        elif f.name not in _THROUGH_PARAMS and value != f.default:
+            return f"variant {law.name!r}: {f.name} = {value!r} is not compiled in the kernel"
+    return ""
+
+
+def use_kernel(law, engine: Engine) -> bool:
+    """True when ``engine`` flies ``law`` on the kernel; :attr:`Engine.KERNEL` refuses an unsupported law.
+
+    Raises
+    ------
+    InputError
+        ``Engine.KERNEL`` with a law the kernel does not fly (the reason names it).
+    """
+    if not isinstance(engine, Engine):
+        raise InputError(f"unknown chunk engine {engine!r} (known: {', '.join(e.value for e in Engine)})",
+                         key="engine")
+    if engine is Engine.NUMPY:
+        return False
+    why = kernel_refusal(law)
+    if why and engine is Engine.KERNEL:
+        raise InputError(why, key="engine")
+    return not why
+
+
+def _law_codes(law: Variant, params: LawParams):
+    fp = np.zeros(8)
+    fp[ks.FP_WMAX] = params.omega_max_rps
+    fp[ks.FP_R_DETECT] = params.r_detect_m
+    fp[ks.FP_R_SAFE] = params.r_safe_m
+    fp[ks.FP_R_IN] = params.r_conflict_in_m
+    fp[ks.FP_R_OUT] = params.r_conflict_out_m
+    fp[ks.FP_K_PSI] = params.k_psi_per_s
+    fp[ks.FP_TIE_TOL] = law.tie_tolerance_rad
+    fp[ks.FP_HORIZON] = np.inf if law.horizon_s is None else law.horizon_s
+    ip = np.zeros(7, dtype=np.int64)
+    ip[ks.IP_AVOID] = int(law.avoidance)
+    ip[ks.IP_TURN] = _TURN[law.turn]
+    ip[ks.IP_TIE] = _TIE[law.tie]
+    ip[ks.IP_BUFFER] = _BUFFER[law.buffer_command]
+    ip[ks.IP_MULTI] = _MULTI[law.multi]
+    ip[ks.IP_SHARE] = _SHARE[law.heading_share]
+    ip[ks.IP_HAS_HORIZON] = int(law.horizon_s is not None)
+    return fp, ip
+
+
+def run_kernel(chunk, params: LawParams, law: Variant, duration_s: float, l1_m: float,
+               log_rate_hz: float = LOG_RATE_HZ):
+    """Fly a chunk on the compiled kernel.
+
+    Parameters
+    ----------
+    chunk : KinematicChunk
+    params : LawParams
+        As flown.
+    law : Variant
+        A law :func:`kernel_refusal` accepts.
+    duration_s, l1_m, log_rate_hz : float, s, m and Hz
+
+    Returns
+    -------
+    fields : dict of str -> ndarray, shape (E, ...)
+        The chunk's fields; rows in ``redo`` are not flown (zeros).
+    periods : ndarray of int, shape (E,)
+        Control periods flown before the encounter ended or was retired.
+    redo : ndarray of int
+        Encounters whose state turned non-finite.
+    """
+    e, n = chunk.shape
+    grid = TimeGrid.of(duration_s, params.control_period_s, log_rate_hz)
+    paths = PathSet(np.asarray(chunk.path_points_m, dtype=float).reshape(e * n, -1, 2),
+                    np.asarray(chunk.path_n_points).reshape(e * n))
+    start, direction, length = paths.segments()
+    _, delta, len2, upper, real = paths.feet
+
+    def per_uav(a):
+        return np.ascontiguousarray(a).reshape((e, n) + a.shape[1:])
+
+    fp, ip = _law_codes(law, params)
+    iu, ju = np.triu_indices(n, 1)
+    out_d, out_t = np.zeros(e), np.zeros(e)
+    out_pair, periods = np.zeros(e, dtype=np.int64), np.zeros(e, dtype=np.int64)
+    flown, danger, dev = np.zeros(e), np.zeros(e, dtype=np.int64), np.zeros(e)
+    status = np.zeros(e, dtype=np.int64)
+    r_law = params.r_conflict_out_m * (1.0 + 1e-9) + 1e-9  # as the numpy chunk's reach of the law
+    _fly(np.ascontiguousarray(chunk.pos_m, dtype=float), np.ascontiguousarray(chunk.psi_rad, dtype=float),
+         np.ascontiguousarray(chunk.speed_mps, dtype=float), per_uav(start), per_uav(direction), per_uav(length),
+         per_uav(paths.cumulative_m), per_uav(paths.n_segments.astype(np.int64)), per_uav(delta), per_uav(len2),
+         per_uav(upper), per_uav(real), fp, ip, np.array(grid.tau_s), grid.period_s, grid.n_periods, float(l1_m),
+         r_law, grid.end_s, iu.astype(np.int64), ju.astype(np.int64),
+         out_d, out_t, out_pair, flown, danger, dev, status, periods)
+    fields = {
+        "min_separation_m": out_d,
+        "time_of_min_separation_s": out_t,
+        "min_pair": np.stack([iu[out_pair], ju[out_pair]], axis=1).astype(int),
+        "outcome": np.array([Outcome.OK] * e, dtype=object),
+        "reason": np.array([""] * e, dtype=object),
+        "flown_s": flown,
+        "danger_time_s": danger * params.control_period_s,
+        "max_deviation_m": dev,
+    }
+    return fields, periods, np.flatnonzero(status != 0)
+
+
+def fly_chunk_kernel(chunk, params: LawParams, law: Variant, duration_s: float, l1_m: float,
+                     log_rate_hz: float, numpy_path) -> dict:
+    """:func:`~fwca_fdm.sim.batch_kinematic.fly_chunk` on the compiled kernel (same arguments, same fields).
+
+    Parameters
+    ----------
+    chunk, params, law, duration_s, l1_m, log_rate_hz
+        As :func:`run_kernel`.
+    numpy_path : callable
+        The numpy chunk, ``numpy_path(chunk, params, law, duration_s, l1_m, log_rate_hz=...)``,
+        for the encounters whose state turns non-finite (their failure reason is the reference's).
+    """
+    result, _, redo = run_kernel(chunk, params, law, duration_s, l1_m, log_rate_hz)
+    if len(redo):
+        sub = replace(chunk, pos_m=chunk.pos_m[redo], psi_rad=chunk.psi_rad[redo], speed_mps=chunk.speed_mps[redo],
+                      path_points_m=chunk.path_points_m[redo], path_n_points=chunk.path_n_points[redo],
+                      uav_ids=tuple(chunk.uav_ids[i] for i in redo) if chunk.uav_ids else ())
+        again = numpy_path(sub, params, law, duration_s, l1_m, log_rate_hz=log_rate_hz)
+        for key, value in result.items():
+            value[redo] = again[key]
+    return result
+
+
+@njit(cache=True)
+def _sample_pair(p, i, j, sub, n_sub, rel, t_before, k, period, tau, best, rel_at, t_at, rel_prev, t_prev,
+                 rel_next, t_next, has_prev, has_next, pending):
+    """The period's fine samples of pair ``p`` into its minimum (DensePairMinima.update, sample by sample)."""
+    px, py, pt = rel[p, 0], rel[p, 1], t_before
+    for s in range(n_sub):
+        rx, ry = sub[s, i, 0] - sub[s, j, 0], sub[s, i, 1] - sub[s, j, 1]
+        d = math.sqrt(rx * rx + ry * ry)
+        ts = k * period + tau[s]
+        if pending[p]:
+            rel_next[p, 0], rel_next[p, 1], t_next[p], has_next[p], pending[p] = rx, ry, ts, True, False
+        if d < best[p]:  # strict: the first sample of the minimum, as np.argmin
+            best[p], t_at[p], rel_at[p, 0], rel_at[p, 1] = d, ts, rx, ry
+            rel_prev[p, 0], rel_prev[p, 1], t_prev[p] = px, py, pt
+            has_prev[p], has_next[p], pending[p] = True, False, True
+        px, py, pt = rx, ry, ts
+
+
+@njit(cache=True)
+def _refine(p0x, p0y, p1x, p1y):
+    """Closest point of the segment p0 -> p1 to the origin: ``(distance, s)`` (refine_minima)."""
+    dx, dy = p1x - p0x, p1y - p0y
+    dd = dx * dx + dy * dy
+    s = 0.0 if dd == 0.0 else min(1.0, max(0.0, -(p0x * dx + p0y * dy) / dd))
+    ex, ey = p0x + s * dx, p0y + s * dy
+    return math.sqrt(ex * ex + ey * ey), s
+
+
+@njit(cache=True)
+def _retired(pos, psi, speed, seg_start, seg_dir, max_dev, floor, l1_m, t_rem, iu, ju):
+    """:func:`~fwca_fdm.sim.retirement.recovered` of one encounter (the same proof, the same margins)."""
+    n = pos.shape[0]
+    amp = np.empty(n)
+    lag = np.empty(n)
+    foot = np.empty((n, 2))
+    for i in range(n):
+        dx, dy = seg_dir[i, 0], seg_dir[i, 1]
+        rx, ry = pos[i, 0] - seg_start[i, 0], pos[i, 1] - seg_start[i, 1]
+        along = rx * dx + ry * dy
+        y = dx * ry - dy * rx
+        chi = (psi[i] - math.atan2(dy, dx) + np.pi) % (2.0 * np.pi) - np.pi
+        amp[i] = 1.5 * math.sqrt(y * y + (y + l1_m * math.sin(chi)) ** 2)
+        if not (along > 0.0 and abs(y) <= 0.1 * l1_m and abs(chi) <= 0.1 and amp[i] + 1e-6 <= max_dev):
+            return False
+        lag[i] = speed[i] * t_rem * (1.0 - math.cos(min(np.pi / 2.0, math.sqrt(2.0) * amp[i] / l1_m)))
+        foot[i, 0], foot[i, 1] = seg_start[i, 0] + along * dx, seg_start[i, 1] + along * dy
+    for p in range(iu.shape[0]):
+        i, j = iu[p], ju[p]
+        r0x, r0y = foot[i, 0] - foot[j, 0], foot[i, 1] - foot[j, 1]
+        v0x = speed[i] * seg_dir[i, 0] - speed[j] * seg_dir[j, 0]
+        v0y = speed[i] * seg_dir[i, 1] - speed[j] * seg_dir[j, 1]
+        margin = math.sqrt(r0x * r0x + r0y * r0y) - amp[i] - amp[j] - lag[i] - lag[j]
+        if not (r0x * v0x + r0y * v0y > 0.0 and margin >= floor[p] + 1.0):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _fly(pos0, psi0, speed0, start, direction, length, cum, n_seg, delta, len2, upper, real, fp, ip, tau,
+         period, n_periods, l1_m, r_law, t_final, iu, ju,
+         out_d, out_t, out_pair, out_flown, out_danger, out_dev, out_status, out_periods):
+    """Fly every encounter of the chunk, one after the other (the loop of the numpy chunk, per encounter).
+
+    Outputs (shape (E,)): refined minimum separation and its time, its pair (index into ``iu, ju``),
+    flown time, danger count (UAV-periods), largest deviation, status (0 flown, 1 non-finite:
+    to be flown by the numpy chunk), periods flown.
+    """
+    e, n = psi0.shape
+    n_pairs = iu.shape[0]
+    n_sub = tau.shape[0]
+    wmax = fp[ks.FP_WMAX]
+    avoid = ip[ks.IP_AVOID] == 1
+    pos, new_pos = np.empty((n, 2)), np.empty((n, 2))
+    vel, new_vel = np.empty((n, 2)), np.empty((n, 2))
+    psi, new_psi = np.empty(n), np.empty(n)
+    omega_nom, omega, cmd = np.empty(n), np.empty(n), np.empty(n)
+    dev, new_dev = np.empty(n), np.empty(n)
+    seg = np.zeros(n, dtype=np.int64)
+    latch = np.zeros((n, n), dtype=np.bool_)
+    last = np.zeros(n)
+    dist, conflict = np.empty((n, n)), np.zeros((n, n), dtype=np.bool_)
+    sub = np.empty((n_sub, n, 2))
+    seg_start, seg_dir = np.empty((n, 2)), np.empty((n, 2))
+    rel, new_rel = np.empty((n_pairs, 2)), np.empty((n_pairs, 2))
+    sep, new_sep, rdot = np.empty(n_pairs), np.empty(n_pairs), np.empty(n_pairs)
+    mode = np.zeros(n_pairs, dtype=np.int64)
+    best, t_at, t_prev, t_next = np.empty(n_pairs), np.empty(n_pairs), np.empty(n_pairs), np.empty(n_pairs)
+    rel_at, rel_prev, rel_next = np.empty((n_pairs, 2)), np.empty((n_pairs, 2)), np.empty((n_pairs, 2))
+    has_prev, has_next = np.empty(n_pairs, dtype=np.bool_), np.empty(n_pairs, dtype=np.bool_)
+    pending = np.empty(n_pairs, dtype=np.bool_)
+    floor = np.empty(n_pairs)
+    for a in range(e):
+        one_segment = True
+        for i in range(n):
+            pos[i, 0], pos[i, 1], psi[i] = pos0[a, i, 0], pos0[a, i, 1], psi0[a, i]
+            vel[i, 0], vel[i, 1] = speed0[a, i] * math.cos(psi[i]), speed0[a, i] * math.sin(psi[i])
+            seg[i] = 0
+            last[i] = 0.0
+            for j in range(n):
+                latch[i, j] = False
+            one_segment = one_segment and n_seg[a, i] == 1
+            seg_start[i, 0], seg_start[i, 1] = start[a, i, 0, 0], start[a, i, 0, 1]
+            seg_dir[i, 0], seg_dir[i, 1] = direction[a, i, 0, 0], direction[a, i, 0, 1]
+            dev[i] = ks.cross_track(pos[i, 0], pos[i, 1], start[a, i], delta[a, i], len2[a, i], upper[a, i],
+                                    real[a, i])
+        max_dev = dev.max()
+        for p in range(n_pairs):
+            i, j = iu[p], ju[p]
+            rel[p, 0], rel[p, 1] = pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1]
+            sep[p] = math.sqrt(rel[p, 0] * rel[p, 0] + rel[p, 1] * rel[p, 1])
+            best[p], t_at[p], t_prev[p], t_next[p] = sep[p], 0.0, 0.0, 0.0
+            rel_at[p, 0], rel_at[p, 1] = rel[p, 0], rel[p, 1]
+            rel_prev[p, 0], rel_prev[p, 1], rel_next[p, 0], rel_next[p, 1] = 0.0, 0.0, 0.0, 0.0
+            has_prev[p], has_next[p], pending[p] = False, False, True
+        danger_count = 0
+        flown = 0.0
+        t_before = 0.0
+        status = 0
+        flown_periods = 0
+        for k in range(n_periods):
+            flown_periods = k + 1
+            for i in range(n):
+                omega_nom[i], seg[i] = ks.l1_uav(pos[i, 0], pos[i, 1], vel[i, 0], vel[i, 1], seg[i], start[a, i],
+                                                 direction[a, i], length[a, i], cum[a, i], n_seg[a, i], l1_m, wmax)
+                omega[i] = ks.clip(omega_nom[i], -wmax, wmax)
+            n_danger = 0
+            if avoid:
+                act = False
+                for p in range(n_pairs):
+                    act = act or sep[p] <= r_law
+                for i in range(n):
+                    for j in range(n):
+                        act = act or latch[i, j]
+                if act:
+                    n_danger = ks.law_step(pos, vel, psi, omega_nom, latch, last, fp, ip, cmd, dist, conflict)
+                    for i in range(n):
+                        omega[i] = cmd[i]
+            finite = True
+            for i in range(n):
+                x, y, h = ks.arc_at(pos[i, 0], pos[i, 1], psi[i], omega[i], speed0[a, i], tau[n_sub - 1])
+                new_pos[i, 0], new_pos[i, 1], new_psi[i] = x, y, h
+                new_vel[i, 0], new_vel[i, 1] = speed0[a, i] * math.cos(h), speed0[a, i] * math.sin(h)
+                finite = finite and np.isfinite(x) and np.isfinite(y) and np.isfinite(h)
+            if not finite:
+                status = 1
+                break
+            t_end = k * period + tau[n_sub - 1]
+            any_sample = False
+            for p in range(n_pairs):
+                i, j = iu[p], ju[p]
+                new_rel[p, 0], new_rel[p, 1] = new_pos[i, 0] - new_pos[j, 0], new_pos[i, 1] - new_pos[j, 1]
+                new_sep[p] = math.sqrt(new_rel[p, 0] * new_rel[p, 0] + new_rel[p, 1] * new_rel[p, 1])
+                pair_speed = speed0[a, i] + speed0[a, j]
+                lower = 0.5 * (sep[p] + new_sep[p] - pair_speed * period) - 1e-9
+                vx, vy = new_vel[i, 0] - new_vel[j, 0], new_vel[i, 1] - new_vel[j, 1]
+                rdot[p] = (new_rel[p, 0] * vx + new_rel[p, 1] * vy) / max(new_sep[p], 1e-9)
+                mono = False
+                if n_sub >= 2:
+                    # monotone approach (the numpy chunk's test): the block's last sample is its minimum
+                    curv = (speed0[a, i] * abs(omega[i]) + speed0[a, j] * abs(omega[j])
+                            + pair_speed ** 2 / max(lower, 1e-9))
+                    mono = lower > 1.0 and rdot[p] + 2.0 * curv * period < 0.0
+                if mono and new_sep[p] < best[p]:
+                    mode[p] = 1
+                elif lower < best[p] or pending[p]:
+                    mode[p] = 2
+                    any_sample = True
+                else:
+                    mode[p] = 0
+            need_dev = True
+            if one_segment:
+                need_dev = False
+                for i in range(n):
+                    new_dev[i] = ks.cross_track(new_pos[i, 0], new_pos[i, 1], start[a, i], delta[a, i], len2[a, i],
+                                                upper[a, i], real[a, i])
+                    max_dev = max(max_dev, new_dev[i])
+                for i in range(n):
+                    bound = max(dev[i], new_dev[i]) + speed0[a, i] * abs(omega[i]) * period ** 2 / 8.0
+                    need_dev = need_dev or bound > max_dev + 1e-12
+            if any_sample or need_dev:
+                for s in range(n_sub):
+                    for i in range(n):
+                        x, y, h = ks.arc_at(pos[i, 0], pos[i, 1], psi[i], omega[i], speed0[a, i], tau[s])
+                        sub[s, i, 0], sub[s, i, 1] = x, y
+                if need_dev:
+                    for s in range(n_sub):
+                        for i in range(n):
+                            max_dev = max(max_dev, ks.cross_track(sub[s, i, 0], sub[s, i, 1], start[a, i],
+                                                                  delta[a, i], len2[a, i], upper[a, i], real[a, i]))
+            for p in range(n_pairs):
+                i, j = iu[p], ju[p]
+                if mode[p] == 2:
+                    _sample_pair(p, i, j, sub, n_sub, rel, t_before, k, period, tau, best, rel_at, t_at, rel_prev,
+                                 t_prev, rel_next, t_next, has_prev, has_next, pending)
+                elif mode[p] == 1:
+                    # the end sample is the new minimum; its predecessor is the period's sample n_sub - 2
+                    xi, yi, _ = ks.arc_at(pos[i, 0], pos[i, 1], psi[i], omega[i], speed0[a, i], tau[n_sub - 2])
+                    xj, yj, _ = ks.arc_at(pos[j, 0], pos[j, 1], psi[j], omega[j], speed0[a, j], tau[n_sub - 2])
+                    best[p], t_at[p] = new_sep[p], t_end
+                    rel_at[p, 0], rel_at[p, 1] = new_rel[p, 0], new_rel[p, 1]
+                    rel_prev[p, 0], rel_prev[p, 1], t_prev[p] = xi - xj, yi - yj, k * period + tau[n_sub - 2]
+                    has_prev[p], has_next[p], pending[p] = True, False, True
+            flown = t_end
+            danger_count += n_danger
+            t_before = t_end
+            for i in range(n):
+                pos[i, 0], pos[i, 1], psi[i] = new_pos[i, 0], new_pos[i, 1], new_psi[i]
+                vel[i, 0], vel[i, 1] = new_vel[i, 0], new_vel[i, 1]
+                if one_segment:
+                    dev[i] = new_dev[i]
+            for p in range(n_pairs):
+                rel[p, 0], rel[p, 1], sep[p] = new_rel[p, 0], new_rel[p, 1], new_sep[p]
+            if one_segment and k % 10 == 9 and k < n_periods - 1:
+                quiet = True
+                for i in range(n):
+                    for j in range(n):
+                        quiet = quiet and not latch[i, j]
+                for p in range(n_pairs):
+                    quiet = quiet and not pending[p]
+                if quiet:
+                    on_path = True
+                    for p in range(n_pairs):
+                        on_path = on_path and sep[p] > r_law and rdot[p] > 0.0
+                        floor[p] = max(best[p], r_law)
+                    for i in range(n):
+                        on_path = on_path and abs(omega[i]) <= 1e-12 and dev[i] <= 1e-9
+                    if on_path or _retired(pos, psi, speed0[a], seg_start, seg_dir, max_dev, floor, l1_m,
+                                           t_final - t_end, iu, ju):
+                        flown = t_final
+                        break
+        out_status[a], out_periods[a] = status, flown_periods
+        if status != 0:
+            continue
+        pick, pick_d, pick_t = 0, np.inf, 0.0
+        for p in range(n_pairs):
+            d_best = math.sqrt(rel_at[p, 0] * rel_at[p, 0] + rel_at[p, 1] * rel_at[p, 1])
+            t_best = t_at[p]
+            if has_prev[p]:
+                d, s = _refine(rel_prev[p, 0], rel_prev[p, 1], rel_at[p, 0], rel_at[p, 1])
+                if d < d_best:
+                    d_best, t_best = d, t_prev[p] + s * (t_at[p] - t_prev[p])
+            if has_next[p]:
+                d, s = _refine(rel_at[p, 0], rel_at[p, 1], rel_next[p, 0], rel_next[p, 1])
+                if d < d_best:
+                    d_best, t_best = d, t_at[p] + s * (t_next[p] - t_at[p])
+            if d_best < pick_d:
+                pick, pick_d, pick_t = p, d_best, t_best
+        out_d[a], out_t[a], out_pair[a] = pick_d, pick_t, pick
+        out_flown[a], out_danger[a], out_dev[a] = flown, danger_count, max_dev
