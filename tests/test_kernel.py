@@ -110,12 +110,27 @@ def test_kernel_retires_encounters_and_changes_nothing():
     ch, sc = _chunk(2, seed=7, count=30)
     law = get_variant("combined")
     params = _params(law, sc)
-    fields, periods, redo = run_kernel(ch, params, law, 60.0, sc.guidance.l1_m)
+    fields, periods, redo = run_kernel(ch, params, law, 60.0, sc.guidance.l1_m, coast=False)
     assert len(redo) == 0
     n = fly_chunk(ch, params, law, 60.0, sc.guidance.l1_m, engine=Engine.NUMPY)
     for f, d in _max_diff(fields, n).items():
         assert d <= TOL, (f, d)
     assert (periods < 600).sum() >= 20 and (fields["flown_s"] == pytest.approx(60.0))
+
+
+@pytest.mark.parametrize("name", ["none", "paper", "combined_rc_lag"])
+def test_coasting_straight_stretches_changes_nothing(name):
+    """60-s encounters: the straight approach is flown in one go, with the results of every period flown."""
+    ch, sc = _chunk(2, seed=9, count=40)
+    law = get_variant(name)
+    params = _params(law, sc)
+    coasted, work_c, _ = run_kernel(ch, params, law, 60.0, sc.guidance.l1_m)
+    stepped, work_s, _ = run_kernel(ch, params, law, 60.0, sc.guidance.l1_m, coast=False)
+    n = fly_chunk(ch, params, law, 60.0, sc.guidance.l1_m, engine=Engine.NUMPY)
+    for other in (stepped, n):
+        for f, d in _max_diff(coasted, other).items():
+            assert d <= TOL, (name, f, d)
+    assert work_c.sum() < 0.7 * work_s.sum()
 
 
 def test_non_finite_encounters_fly_the_numpy_chunk():

@@ -119,7 +119,7 @@ def _law_codes(law: Variant, params: LawParams):
 
 
 def run_kernel(chunk, params: LawParams, law: Variant, duration_s: float, l1_m: float,
-               log_rate_hz: float = LOG_RATE_HZ):
+               log_rate_hz: float = LOG_RATE_HZ, *, coast: bool = True):
     """Fly a chunk on the compiled kernel.
 
     Parameters
@@ -130,13 +130,15 @@ def run_kernel(chunk, params: LawParams, law: Variant, duration_s: float, l1_m: 
     law : Variant
         A law :func:`kernel_refusal` accepts.
     duration_s, l1_m, log_rate_hz : float, s, m and Hz
+    coast : bool
+        Fly straight stretches in one go (:func:`_coast`); False: every period through every stage.
 
     Returns
     -------
     fields : dict of str -> ndarray, shape (E, ...)
         The chunk's fields; rows in ``redo`` are not flown (zeros).
     periods : ndarray of int, shape (E,)
-        Control periods flown before the encounter ended or was retired.
+        Control periods flown through every stage (not those retired or coasted).
     redo : ndarray of int
         Encounters whose state turned non-finite.
     """
@@ -161,7 +163,7 @@ def run_kernel(chunk, params: LawParams, law: Variant, duration_s: float, l1_m: 
          np.ascontiguousarray(chunk.speed_mps, dtype=float), per_uav(start), per_uav(direction), per_uav(length),
          per_uav(paths.cumulative_m), per_uav(paths.n_segments.astype(np.int64)), per_uav(delta), per_uav(len2),
          per_uav(upper), per_uav(real), fp, ip, np.array(grid.tau_s), grid.period_s, grid.n_periods, float(l1_m),
-         r_law, grid.end_s, iu.astype(np.int64), ju.astype(np.int64),
+         r_law, grid.end_s, iu.astype(np.int64), ju.astype(np.int64), coast,
          out_d, out_t, out_pair, flown, danger, dev, status, periods)
     fields = {
         "min_separation_m": out_d,
@@ -228,9 +230,10 @@ def _refine(p0x, p0y, p1x, p1y):
 
 
 @njit(cache=True)
-def _retired(pos, psi, speed, seg_start, seg_dir, max_dev, floor, l1_m, t_rem, iu, ju):
+def _retired(pos, psi, speed0, a, seg_start, seg_dir, max_dev, floor, l1_m, t_rem, iu, ju):
     """:func:`~fwca_fdm.sim.retirement.recovered` of one encounter (the same proof, the same margins)."""
     n = pos.shape[0]
+    speed = speed0[a]
     amp = np.empty(n)
     lag = np.empty(n)
     foot = np.empty((n, 2))
@@ -257,14 +260,78 @@ def _retired(pos, psi, speed, seg_start, seg_dir, max_dev, floor, l1_m, t_rem, i
 
 
 @njit(cache=True)
+def _coast(pos, psi, vel, speed0, a, omega, dev, start, delta, len2, upper, real, max_dev, rel, sep, best, t_at,
+           rel_at, rel_prev, t_prev, has_prev, has_next, pending, iu, ju, k, n_periods, period, tau, r_law, trig, sub):
+    """Fly the periods after ``k`` in which nothing but the positions can change, in one go; return their count.
+
+    Every UAV is on its one-segment path (deviation <= 1e-10 m) flying straight along it (|command|
+    <= 1e-14 rad/s: L1 holds it there, to rounding), nothing is latched, and for ``m`` periods
+    every pair stays beyond the law's reach (bounded by the sum of the speeds) and either keeps
+    closing (its straight-line CPA is beyond the stretch: the last sample is the stretch's
+    minimum, as the numpy chunk's monotone-approach test finds period by period) or keeps
+    opening with no minimum pending. The positions are stepped period by period with the
+    stage's own increment (no guidance, no law, no samples); the minima take the stretch's last
+    sample and the one before it, the deviation its end.
+
+    Returns
+    -------
+    m : int
+        Periods flown here (0: none; then the caller flies period ``k + 1`` through every stage).
+    max_dev : float, m
+    """
+    n, n_pairs, n_sub = pos.shape[0], iu.shape[0], tau.shape[0]
+    for i in range(n):
+        if not (abs(omega[i]) <= 1e-14 and dev[i] <= 1e-10):
+            return 0, max_dev
+    m = n_periods - 1 - k
+    for p in range(n_pairs):
+        i, j = iu[p], ju[p]
+        reach = int((sep[p] - r_law - 1.0) / ((speed0[a, i] + speed0[a, j]) * period))
+        m = min(m, reach)
+        vx, vy = vel[i, 0] - vel[j, 0], vel[i, 1] - vel[j, 1]
+        vv = vx * vx + vy * vy
+        closing = -(rel[p, 0] * vx + rel[p, 1] * vy)
+        if closing > 0.0 and vv > 1e-12:
+            m = min(m, int(closing / vv / period) - 2)
+        elif pending[p]:
+            return 0, max_dev
+    if m < 2:
+        return 0, max_dev
+    for i in range(n):
+        for q in range(m):
+            if q == m - 1 and n_sub >= 2:
+                sub[0, i, 0], sub[0, i, 1], _ = ks.arc_at(pos[i, 0], pos[i, 1], psi[i], 0.0, speed0[a, i],
+                                                          tau[n_sub - 2], trig, i)
+            elif q == m - 1:
+                sub[0, i, 0], sub[0, i, 1] = pos[i, 0], pos[i, 1]
+            pos[i, 0], pos[i, 1], _ = ks.arc_at(pos[i, 0], pos[i, 1], psi[i], 0.0, speed0[a, i], tau[n_sub - 1],
+                                                trig, i)
+        dev[i] = ks.cross_track(pos[i, 0], pos[i, 1], start, delta, len2, upper, real, a, i)
+        max_dev = max(max_dev, dev[i])
+    k_last = k + m
+    t_end = k_last * period + tau[n_sub - 1]
+    t_before_last = (k_last - 1) * period + tau[n_sub - 1]
+    for p in range(n_pairs):
+        i, j = iu[p], ju[p]
+        rel[p, 0], rel[p, 1] = pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1]
+        sep[p] = math.sqrt(rel[p, 0] * rel[p, 0] + rel[p, 1] * rel[p, 1])
+        if sep[p] < best[p]:
+            best[p], t_at[p], rel_at[p, 0], rel_at[p, 1] = sep[p], t_end, rel[p, 0], rel[p, 1]
+            rel_prev[p, 0], rel_prev[p, 1] = sub[0, i, 0] - sub[0, j, 0], sub[0, i, 1] - sub[0, j, 1]
+            t_prev[p] = k_last * period + tau[n_sub - 2] if n_sub >= 2 else t_before_last
+            has_prev[p], has_next[p], pending[p] = True, False, True
+    return m, max_dev
+
+
+@njit(cache=True)
 def _fly(pos0, psi0, speed0, start, direction, length, cum, n_seg, delta, len2, upper, real, fp, ip, tau,
          period, n_periods, l1_m, r_law, t_final, iu, ju,
-         out_d, out_t, out_pair, out_flown, out_danger, out_dev, out_status, out_periods):
+         coast, out_d, out_t, out_pair, out_flown, out_danger, out_dev, out_status, out_periods):
     """Fly every encounter of the chunk, one after the other (the loop of the numpy chunk, per encounter).
 
     Outputs (shape (E,)): refined minimum separation and its time, its pair (index into ``iu, ju``),
     flown time, danger count (UAV-periods), largest deviation, status (0 flown, 1 non-finite:
-    to be flown by the numpy chunk), periods flown.
+    to be flown by the numpy chunk), periods flown through every stage.
     """
     e, n = psi0.shape
     n_pairs = iu.shape[0]
@@ -290,11 +357,14 @@ def _fly(pos0, psi0, speed0, start, direction, length, cum, n_seg, delta, len2, 
     has_prev, has_next = np.empty(n_pairs, dtype=np.bool_), np.empty(n_pairs, dtype=np.bool_)
     pending = np.empty(n_pairs, dtype=np.bool_)
     floor = np.empty(n_pairs)
+    trig = np.empty((n, 3))  # per UAV: the last angle whose cos, sin were computed (ks.cos_sin)
     for a in range(e):
         one_segment = True
         for i in range(n):
             pos[i, 0], pos[i, 1], psi[i] = pos0[a, i, 0], pos0[a, i, 1], psi0[a, i]
-            vel[i, 0], vel[i, 1] = speed0[a, i] * math.cos(psi[i]), speed0[a, i] * math.sin(psi[i])
+            trig[i, 0] = np.nan
+            c, sn = ks.cos_sin(psi[i], trig, i)
+            vel[i, 0], vel[i, 1] = speed0[a, i] * c, speed0[a, i] * sn
             seg[i] = 0
             last[i] = 0.0
             for j in range(n):
@@ -302,8 +372,7 @@ def _fly(pos0, psi0, speed0, start, direction, length, cum, n_seg, delta, len2, 
             one_segment = one_segment and n_seg[a, i] == 1
             seg_start[i, 0], seg_start[i, 1] = start[a, i, 0, 0], start[a, i, 0, 1]
             seg_dir[i, 0], seg_dir[i, 1] = direction[a, i, 0, 0], direction[a, i, 0, 1]
-            dev[i] = ks.cross_track(pos[i, 0], pos[i, 1], start[a, i], delta[a, i], len2[a, i], upper[a, i],
-                                    real[a, i])
+            dev[i] = ks.cross_track(pos[i, 0], pos[i, 1], start, delta, len2, upper, real, a, i)
         max_dev = dev.max()
         for p in range(n_pairs):
             i, j = iu[p], ju[p]
@@ -318,15 +387,17 @@ def _fly(pos0, psi0, speed0, start, direction, length, cum, n_seg, delta, len2, 
         t_before = 0.0
         status = 0
         flown_periods = 0
-        for k in range(n_periods):
-            flown_periods = k + 1
+        k = -1
+        while k < n_periods - 1:
+            k += 1
+            flown_periods += 1
             for i in range(n):
-                omega_nom[i], seg[i] = ks.l1_uav(pos[i, 0], pos[i, 1], vel[i, 0], vel[i, 1], seg[i], start[a, i],
-                                                 direction[a, i], length[a, i], cum[a, i], n_seg[a, i], l1_m, wmax)
+                omega_nom[i], seg[i] = ks.l1_uav(pos[i, 0], pos[i, 1], vel[i, 0], vel[i, 1], seg[i], start, direction,
+                                                 length, cum, n_seg, a, i, l1_m, wmax)
                 omega[i] = ks.clip(omega_nom[i], -wmax, wmax)
             n_danger = 0
+            act = False
             if avoid:
-                act = False
                 for p in range(n_pairs):
                     act = act or sep[p] <= r_law
                 for i in range(n):
@@ -338,9 +409,10 @@ def _fly(pos0, psi0, speed0, start, direction, length, cum, n_seg, delta, len2, 
                         omega[i] = cmd[i]
             finite = True
             for i in range(n):
-                x, y, h = ks.arc_at(pos[i, 0], pos[i, 1], psi[i], omega[i], speed0[a, i], tau[n_sub - 1])
+                x, y, h = ks.arc_at(pos[i, 0], pos[i, 1], psi[i], omega[i], speed0[a, i], tau[n_sub - 1], trig, i)
                 new_pos[i, 0], new_pos[i, 1], new_psi[i] = x, y, h
-                new_vel[i, 0], new_vel[i, 1] = speed0[a, i] * math.cos(h), speed0[a, i] * math.sin(h)
+                c, sn = ks.cos_sin(h, trig, i)
+                new_vel[i, 0], new_vel[i, 1] = speed0[a, i] * c, speed0[a, i] * sn
                 finite = finite and np.isfinite(x) and np.isfinite(y) and np.isfinite(h)
             if not finite:
                 status = 1
@@ -372,8 +444,8 @@ def _fly(pos0, psi0, speed0, start, direction, length, cum, n_seg, delta, len2, 
             if one_segment:
                 need_dev = False
                 for i in range(n):
-                    new_dev[i] = ks.cross_track(new_pos[i, 0], new_pos[i, 1], start[a, i], delta[a, i], len2[a, i],
-                                                upper[a, i], real[a, i])
+                    new_dev[i] = ks.cross_track(new_pos[i, 0], new_pos[i, 1], start, delta, len2,
+                                                upper, real, a, i)
                     max_dev = max(max_dev, new_dev[i])
                 for i in range(n):
                     bound = max(dev[i], new_dev[i]) + speed0[a, i] * abs(omega[i]) * period ** 2 / 8.0
@@ -381,13 +453,13 @@ def _fly(pos0, psi0, speed0, start, direction, length, cum, n_seg, delta, len2, 
             if any_sample or need_dev:
                 for s in range(n_sub):
                     for i in range(n):
-                        x, y, h = ks.arc_at(pos[i, 0], pos[i, 1], psi[i], omega[i], speed0[a, i], tau[s])
+                        x, y, h = ks.arc_at(pos[i, 0], pos[i, 1], psi[i], omega[i], speed0[a, i], tau[s], trig, i)
                         sub[s, i, 0], sub[s, i, 1] = x, y
                 if need_dev:
                     for s in range(n_sub):
                         for i in range(n):
-                            max_dev = max(max_dev, ks.cross_track(sub[s, i, 0], sub[s, i, 1], start[a, i],
-                                                                  delta[a, i], len2[a, i], upper[a, i], real[a, i]))
+                            max_dev = max(max_dev, ks.cross_track(sub[s, i, 0], sub[s, i, 1], start,
+                                                                  delta, len2, upper, real, a, i))
             for p in range(n_pairs):
                 i, j = iu[p], ju[p]
                 if mode[p] == 2:
@@ -395,8 +467,8 @@ def _fly(pos0, psi0, speed0, start, direction, length, cum, n_seg, delta, len2, 
                                  t_prev, rel_next, t_next, has_prev, has_next, pending)
                 elif mode[p] == 1:
                     # the end sample is the new minimum; its predecessor is the period's sample n_sub - 2
-                    xi, yi, _ = ks.arc_at(pos[i, 0], pos[i, 1], psi[i], omega[i], speed0[a, i], tau[n_sub - 2])
-                    xj, yj, _ = ks.arc_at(pos[j, 0], pos[j, 1], psi[j], omega[j], speed0[a, j], tau[n_sub - 2])
+                    xi, yi, _ = ks.arc_at(pos[i, 0], pos[i, 1], psi[i], omega[i], speed0[a, i], tau[n_sub - 2], trig, i)
+                    xj, yj, _ = ks.arc_at(pos[j, 0], pos[j, 1], psi[j], omega[j], speed0[a, j], tau[n_sub - 2], trig, j)
                     best[p], t_at[p] = new_sep[p], t_end
                     rel_at[p, 0], rel_at[p, 1] = new_rel[p, 0], new_rel[p, 1]
                     rel_prev[p, 0], rel_prev[p, 1], t_prev[p] = xi - xj, yi - yj, k * period + tau[n_sub - 2]
@@ -411,6 +483,14 @@ def _fly(pos0, psi0, speed0, start, direction, length, cum, n_seg, delta, len2, 
                     dev[i] = new_dev[i]
             for p in range(n_pairs):
                 rel[p, 0], rel[p, 1], sep[p] = new_rel[p, 0], new_rel[p, 1], new_sep[p]
+            if coast and one_segment and not act:
+                m, max_dev = _coast(pos, psi, vel, speed0, a, omega, dev, start, delta, len2, upper, real, max_dev,
+                                    rel, sep, best, t_at, rel_at, rel_prev, t_prev, has_prev, has_next, pending,
+                                    iu, ju, k, n_periods, period, tau, r_law, trig, sub)
+                if m > 0:
+                    k += m
+                    flown = t_before = k * period + tau[n_sub - 1]
+                    continue
             if one_segment and k % 10 == 9 and k < n_periods - 1:
                 quiet = True
                 for i in range(n):
@@ -425,7 +505,7 @@ def _fly(pos0, psi0, speed0, start, direction, length, cum, n_seg, delta, len2, 
                         floor[p] = max(best[p], r_law)
                     for i in range(n):
                         on_path = on_path and abs(omega[i]) <= 1e-12 and dev[i] <= 1e-9
-                    if on_path or _retired(pos, psi, speed0[a], seg_start, seg_dir, max_dev, floor, l1_m,
+                    if on_path or _retired(pos, psi, speed0, a, seg_start, seg_dir, max_dev, floor, l1_m,
                                            t_final - t_end, iu, ju):
                         flown = t_final
                         break

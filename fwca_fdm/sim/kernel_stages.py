@@ -44,20 +44,22 @@ def clip(x, lo, hi):
 
 
 @njit(cache=True)
-def l1_uav(px, py, vx, vy, seg, start, direction, length, cum, n_seg, l1_m, wmax):
-    """L1 command of one UAV and its (advanced) active segment.
+def l1_uav(px, py, vx, vy, seg, start, direction, length, cum, n_seg, a, i, l1_m, wmax):
+    """L1 command of UAV ``i`` of encounter ``a`` and its (advanced) active segment.
 
     Parameters
     ----------
     px, py, vx, vy : float, m and m/s
     seg : int
         Active segment before this period.
-    start, direction : ndarray, shape (K, 2)
-        This UAV's rows of :meth:`~fwca_fdm.sim.guidance.PathSet.segments`.
-    length : ndarray, m, shape (K,)
-    cum : ndarray, m, shape (K + 1,)
+    start, direction : ndarray, shape (E, n, K, 2)
+        :meth:`~fwca_fdm.sim.guidance.PathSet.segments` (indexed in place: a view per call costs
+        reference counting).
+    length : ndarray, m, shape (E, n, K)
+    cum : ndarray, m, shape (E, n, K + 1)
         :attr:`~fwca_fdm.sim.guidance.PathSet.cumulative_m`.
-    n_seg : int
+    n_seg : ndarray of int, shape (E, n)
+    a, i : int
     l1_m, wmax : float, m and rad/s
 
     Returns
@@ -65,61 +67,90 @@ def l1_uav(px, py, vx, vy, seg, start, direction, length, cum, n_seg, l1_m, wmax
     omega_rps : float
     seg : int
     """
-    last = n_seg - 1
+    last = n_seg[a, i] - 1
     while seg < last:
-        along = (px - start[seg, 0]) * direction[seg, 0] + (py - start[seg, 1]) * direction[seg, 1]
-        if along >= length[seg]:
+        along = (px - start[a, i, seg, 0]) * direction[a, i, seg, 0] + (py - start[a, i, seg, 1]) * direction[a, i, seg, 1]
+        if along >= length[a, i, seg]:
             seg += 1
         else:
             break
-    along = (px - start[seg, 0]) * direction[seg, 0] + (py - start[seg, 1]) * direction[seg, 1]
-    s_target = cum[seg] + max(along, 0.0) + l1_m
+    along = (px - start[a, i, seg, 0]) * direction[a, i, seg, 0] + (py - start[a, i, seg, 1]) * direction[a, i, seg, 1]
+    s_target = cum[a, i, seg] + max(along, 0.0) + l1_m
     count = 0
-    for m in range(1, cum.shape[0]):
-        if s_target >= cum[m]:
+    for m in range(1, cum.shape[2]):
+        if s_target >= cum[a, i, m]:
             count += 1
     tseg = min(count, last)
-    off = s_target - cum[tseg]
-    tx = start[tseg, 0] + direction[tseg, 0] * off
-    ty = start[tseg, 1] + direction[tseg, 1] * off
+    off = s_target - cum[a, i, tseg]
+    tx = start[a, i, tseg, 0] + direction[a, i, tseg, 0] * off
+    ty = start[a, i, tseg, 1] + direction[a, i, tseg, 1] * off
     lx, ly = tx - px, ty - py
     speed = math.sqrt(vx * vx + vy * vy)
     cross = vx * ly - vy * lx
-    eta = math.atan2(cross, vx * lx + vy * ly)
+    dot = vx * lx + vy * ly
+    if dot > 0.0 and abs(cross) < 1e-9 * dot:
+        eta = cross / dot  # atan2 and sin of an angle below 1e-9 rad: the angle (to rounding)
+        sin_eta = eta
+    else:
+        eta = math.atan2(cross, dot)
+        sin_eta = math.sin(eta)
     dist = max(math.sqrt(lx * lx + ly * ly), 1e-6)
     if abs(eta) < np.pi / 2.0:
-        omega = 2.0 * speed * math.sin(eta) / dist
+        omega = 2.0 * speed * sin_eta / dist
     else:
         omega = np.sign(eta) * wmax
     return clip(omega, -wmax, wmax), seg
 
 
 @njit(cache=True)
-def arc_at(px, py, psi, omega, speed, tau):
-    """State of eq. (1) ``tau`` s into a period flown at constant ``omega``: ``(x, y, psi)``."""
-    half = 0.5 * omega * tau
-    x = np.pi * (half / np.pi)
-    y = x if x != 0.0 else 2.220446049250313e-16
-    chord = speed * tau * (math.sin(y) / y)
-    mid = psi + half
-    return px + chord * math.cos(mid), py + chord * math.sin(mid), (psi + omega * tau) % _TWO_PI
+def cos_sin(angle, cache, i):
+    """``(cos, sin)`` of ``angle``, kept per UAV in ``cache[i] = [angle, cos, sin]``.
+
+    In straight flight the heading (and an arc's mid heading) repeats to the bit period after
+    period; its cosine and sine are then reused, not recomputed (the same values).
+    """
+    if angle != cache[i, 0]:
+        cache[i, 0], cache[i, 1], cache[i, 2] = angle, math.cos(angle), math.sin(angle)
+    return cache[i, 1], cache[i, 2]
 
 
 @njit(cache=True)
-def cross_track(px, py, start, delta, len2, upper, real):
-    """Distance of one position to one UAV's polyline (last segment extended), m.
+def arc_at(px, py, psi, omega, speed, tau, cache, i):
+    """State of eq. (1) ``tau`` s into a period flown at constant ``omega``: ``(x, y, psi)``.
 
-    ``start, delta`` of shape (K, 2), ``len2, upper, real`` of shape (K,): the UAV's rows of
+    ``cache`` as :func:`cos_sin` (UAV ``i``).
+    """
+    half = 0.5 * omega * tau
+    x = np.pi * (half / np.pi)
+    if x == 0.0:
+        ratio = 1.0  # np.sinc's eps: sin(eps) / eps
+    elif abs(x) < 1e-8:
+        ratio = 1.0  # sin(x) rounds to x below 2**-26 (the libm's own fast path): x / x
+    else:
+        ratio = math.sin(x) / x
+    chord = speed * tau * ratio
+    c, s = cos_sin(psi + half, cache, i)
+    h = psi + omega * tau
+    if not 0.0 <= h < _TWO_PI:  # within [0, 2 pi) the floor modulo returns h itself
+        h = h % _TWO_PI
+    return px + chord * c, py + chord * s, h
+
+
+@njit(cache=True)
+def cross_track(px, py, start, delta, len2, upper, real, a, i):
+    """Distance of one position to the polyline of UAV ``i`` of encounter ``a`` (last segment extended), m.
+
+    ``start, delta`` of shape (E, n, K, 2), ``len2, upper, real`` of shape (E, n, K):
     :attr:`~fwca_fdm.sim.guidance.PathSet.feet`.
     """
     best = np.inf
-    for s in range(start.shape[0]):
-        if not real[s]:
+    for s in range(start.shape[2]):
+        if not real[a, i, s]:
             continue
-        rx, ry = px - start[s, 0], py - start[s, 1]
-        t = (rx * delta[s, 0] + ry * delta[s, 1]) / len2[s]
-        t = min(max(t, 0.0), upper[s])
-        ex, ey = rx - t * delta[s, 0], ry - t * delta[s, 1]
+        rx, ry = px - start[a, i, s, 0], py - start[a, i, s, 1]
+        t = (rx * delta[a, i, s, 0] + ry * delta[a, i, s, 1]) / len2[a, i, s]
+        t = min(max(t, 0.0), upper[a, i, s])
+        ex, ey = rx - t * delta[a, i, s, 0], ry - t * delta[a, i, s, 1]
         d = math.sqrt(ex * ex + ey * ey)
         if d < best:
             best = d
