@@ -188,3 +188,15 @@ def test_kernel_is_deterministic_and_chunking_does_not_change_a_bit():
     for f in FIELDS + ("min_pair",):
         assert whole[f].tobytes() == again[f].tobytes(), f
         assert whole[f][5:].tobytes() == part[f].tobytes(), f
+
+
+def test_stage_digest_matches_so_the_cached_driver_is_recompiled():
+    """numba's cache of the driver checks only kernel.py: its digest of the stages must follow them."""
+    import hashlib
+    from pathlib import Path
+
+    from fwca_fdm.sim import kernel, kernel_stages
+
+    text = Path(kernel_stages.__file__).read_text(encoding="utf-8").replace("\r\n", "\n")
+    assert hashlib.sha256(text.encode()).hexdigest()[:16] == kernel.STAGES_DIGEST, (
+        "kernel_stages.py changed: update STAGES_DIGEST in kernel.py (this also recompiles the cached driver)")

@@ -38,6 +38,12 @@ from fwca_fdm.sim.outcome import Outcome
 from fwca_fdm.sim.timegrid import LOG_RATE_HZ, TimeGrid
 
 
+#: sha256 (first 16 hex digits) of kernel_stages.py's text: numba's cache checks only the file of the
+#: cached function, so a change of the stages must change this line too (tests/test_kernel.py checks it),
+#: which makes numba recompile the driver rather than load a stale one
+STAGES_DIGEST = "0a6c1055aa13625c"
+
+
 class Engine(Enum):
     """How :func:`~fwca_fdm.sim.batch_kinematic.fly_chunk` flies a chunk."""
 
