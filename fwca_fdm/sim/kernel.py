@@ -304,14 +304,16 @@ def _coast(pos, psi, vel, speed0, a, omega, dev, start, delta, len2, upper, real
     if m < 2:
         return 0, max_dev
     for i in range(n):
-        for q in range(m):
-            if q == m - 1 and n_sub >= 2:
-                sub[0, i, 0], sub[0, i, 1], _ = ks.arc_at(pos[i, 0], pos[i, 1], psi[i], 0.0, speed0[a, i],
-                                                          tau[n_sub - 2], trig, i)
-            elif q == m - 1:
-                sub[0, i, 0], sub[0, i, 1] = pos[i, 0], pos[i, 1]
-            pos[i, 0], pos[i, 1], _ = ks.arc_at(pos[i, 0], pos[i, 1], psi[i], 0.0, speed0[a, i], tau[n_sub - 1],
-                                                trig, i)
+        # the period's displacement (arc_at of a zero command: the same value every period)
+        x1, y1, _ = ks.arc_at(0.0, 0.0, psi[i], 0.0, speed0[a, i], tau[n_sub - 1], trig, i)
+        px, py = pos[i, 0], pos[i, 1]
+        for q in range(m - 1):
+            px, py = px + x1, py + y1
+        if n_sub >= 2:
+            sub[0, i, 0], sub[0, i, 1], _ = ks.arc_at(px, py, psi[i], 0.0, speed0[a, i], tau[n_sub - 2], trig, i)
+        else:
+            sub[0, i, 0], sub[0, i, 1] = px, py
+        pos[i, 0], pos[i, 1] = px + x1, py + y1
         dev[i] = ks.cross_track(pos[i, 0], pos[i, 1], start, delta, len2, upper, real, a, i)
         max_dev = max(max_dev, dev[i])
     k_last = k + m
