@@ -41,7 +41,8 @@ def _wandering(seed: int):
         pts = rng.uniform(-300.0, 300.0, (5, 2))
         pts[0] = [400.0 * np.cos(2.1 * i), 400.0 * np.sin(2.1 * i)]
         d = pts[1] - pts[0]
-        uavs.append({"id": f"U{i}", "position_m": pts[0].tolist(), "heading_deg": float(np.degrees(np.arctan2(d[1], d[0]))),
+        uavs.append({"id": f"U{i}", "position_m": pts[0].tolist(),
+                     "heading_deg": float(np.degrees(np.arctan2(d[1], d[0]))),
                      "path_m": pts.tolist(), "speed_mps": float(rng.uniform(15.0, 23.0))})
     return parse_scenario({"name": f"wander{seed}", "duration_s": 40.0, "uav": uavs})
 
@@ -191,12 +192,12 @@ def test_kernel_is_deterministic_and_chunking_does_not_change_a_bit():
 
 
 def test_stage_digest_matches_so_the_cached_driver_is_recompiled():
-    """numba's cache of the driver checks only kernel.py: its digest of the stages must follow them."""
+    """numba's cache of the driver checks only kernel_flight.py: its digest of the stages must follow them."""
     import hashlib
     from pathlib import Path
 
-    from fwca_fdm.sim import kernel, kernel_stages
+    from fwca_fdm.sim import kernel_flight, kernel_stages
 
     text = Path(kernel_stages.__file__).read_text(encoding="utf-8").replace("\r\n", "\n")
-    assert hashlib.sha256(text.encode()).hexdigest()[:16] == kernel.STAGES_DIGEST, (
-        "kernel_stages.py changed: update STAGES_DIGEST in kernel.py (this also recompiles the cached driver)")
+    assert hashlib.sha256(text.encode()).hexdigest()[:16] == kernel_flight.STAGES_DIGEST, (
+        "kernel_stages.py changed: update STAGES_DIGEST in kernel_flight.py (this also recompiles the cached driver)")

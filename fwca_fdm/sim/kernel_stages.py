@@ -69,7 +69,8 @@ def l1_uav(px, py, vx, vy, seg, start, direction, length, cum, n_seg, a, i, l1_m
     """
     last = n_seg[a, i] - 1
     while seg < last:
-        along = (px - start[a, i, seg, 0]) * direction[a, i, seg, 0] + (py - start[a, i, seg, 1]) * direction[a, i, seg, 1]
+        along = ((px - start[a, i, seg, 0]) * direction[a, i, seg, 0]
+                 + (py - start[a, i, seg, 1]) * direction[a, i, seg, 1])
         if along >= length[a, i, seg]:
             seg += 1
         else:
