@@ -50,33 +50,6 @@ TMP_PREFIX = ".fwca-tmp-"
 #: write errors of the output place itself (a full disk, a quota, a read-only mount, a size limit)
 _FULL = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG}
 _COMMAND_RE = re.compile(r"^[a-z][a-z0-9_]{0,31}$")
-_UNSAFE = re.compile(r"[^A-Za-z0-9_.-]")
-
-
-# --------------------------------------------------------------------------- names
-
-def safe_component(name: str, *, max_len: int = 64) -> str:
-    """A single, harmless path component derived from ``name``.
-
-    Characters outside ``[A-Za-z0-9_.-]`` become ``_``; a leading character
-    that is not alphanumeric gets an ``x`` prefix, so the result is never
-    ``.``, ``..``, a dotfile or empty; it is at most ``max_len`` long.
-
-    Parameters
-    ----------
-    name : str
-    max_len : int
-
-    Returns
-    -------
-    component : str
-    """
-    s = _UNSAFE.sub("_", str(name))
-    if not s or not s[0].isalnum():
-        s = "x" + s
-    return s[:max_len]
-
-
 # --------------------------------------------------------------------------- manifest
 
 def read_manifest(folder: Path) -> dict | None:

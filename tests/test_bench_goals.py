@@ -43,9 +43,9 @@ def _ticking_clock(step_s):
     return lambda: next(counter) * step_s
 
 
+@pytest.mark.fdm
 @pytest.mark.parametrize("step_s, fdm_status, kin_status", [(1e-4, "met", "met"), (0.5, "not met", "not met")])
 def test_campaign_rates_come_from_the_clock(step_s, fdm_status, kin_status):
-    pytest.importorskip("jsbsim")
     part = campaign_part(rounds=1, fdm_encounters=1, kinematic_encounters=10, clock=_ticking_clock(step_s))
     for model, count in (("fdm", 1), ("kinematic", 10)):
         p = part[model]

@@ -257,7 +257,8 @@ def _columns(nom_nmac, mit_nmac, nom_failed, mit_failed, weight):
     return {"model": np.array(["kinematic"] * 2 * e, dtype=object),
             "variant": np.array(["none"] * e + ["mit"] * e, dtype=object),
             "encounter": np.tile(np.arange(e), 2), "weight": np.tile(np.asarray(weight, dtype=float), 2),
-            "approach_angle_deg": np.zeros(2 * e), "nmac": np.concatenate([nom_nmac, mit_nmac]),
+            "approach_angle_deg": np.zeros(2 * e), "hmd_m": np.zeros(2 * e),
+            "nmac": np.concatenate([nom_nmac, mit_nmac]),
             "lowc": np.concatenate([nom_nmac, mit_nmac]),
             "outcome": np.array([bad if f else ok for f in (*nom_failed, *mit_failed)], dtype=object),
             "min_separation_m": np.zeros(2 * e)}
@@ -288,7 +289,10 @@ def test_delta_half_width_agrees_with_the_bootstrap_interval():
     delta_rel = delta_rel_half_width(w, m, m_nom)
     # two large-sample estimates of the same relative half-width (~0.06 here)
     assert 0.03 < delta_rel < 0.12 and delta_rel == pytest.approx(boot_rel, rel=0.15)
-    assert delta_rel_half_width(w, np.zeros(n), m_nom) == math.inf
+    # no mitigated NMAC against nominal ones: 0, the zero-event rule judges it (meets_rel_ci);
+    # no nominal NMAC at all: undefined
+    assert delta_rel_half_width(w, np.zeros(n), m_nom) == 0.0
+    assert delta_rel_half_width(w, m, np.zeros(n)) == math.inf
 
 
 # --- store, resume, executors ----------------------------------------------------------------

@@ -343,7 +343,7 @@ def test_bench_arguments_exit_2_before_any_part_runs(case, monkeypatch):
         raise AssertionError("work started before the arguments were checked")
 
     for target in ("fwca_fdm.bench.suite.fdm_part", "fwca_fdm.bench.suite.kinematic_part",
-                   "fwca_fdm.bench.suite.dense_part", "fwca_fdm.report.agents.mpc_solve_times"):
+                   "fwca_fdm.bench.suite.dense_part", "fwca_fdm.experiments.agents.mpc_solve_times"):
         monkeypatch.setattr(target, no_work)
     rc, _, err = cli("bench", *argv)
     one_line_error(rc, err, key)
@@ -373,7 +373,7 @@ def _numbers(text: str) -> list:
 def test_documented_command_ranges_equal_the_codes():
     from fwca_fdm.bench import suite
     from fwca_fdm.cli.main import MAX_LOG_INTERVAL_S
-    from fwca_fdm.report import sweep
+    from fwca_fdm.experiments import sweep
     from fwca_fdm.scenario import generate
 
     rows = _bounds_table()

@@ -14,7 +14,6 @@ MAX_LINES = 500
 #: modules still over MAX_LINES (issue 16 splits them); remove a name once its module is split
 KNOWN_LONG = {
     "fwca_fdm.jsbsim.autopilot_design",
-    "fwca_fdm.sim.batch_kinematic",    # i16b: the one per-period pipeline
 }
 
 

@@ -64,8 +64,8 @@ def test_dense_path_bar_is_not_the_inflated_rs_of_combined_margin():
 
 
 # ---------------------------------------------------------------- bug 2: one FDM health check
+@pytest.mark.fdm
 def test_lockstep_ends_below_ground_like_the_reference(monkeypatch):
-    pytest.importorskip("jsbsim")
     from fwca_fdm.sim import jsbsim_backend
 
     # Ground raised above the flight level (as terrain would be) while the altitude-loss limit is

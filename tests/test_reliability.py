@@ -28,8 +28,8 @@ from fwca_fdm.output import (
     TMP_PREFIX,
     check_output_dir,
     output_transaction,
-    safe_component,
 )
+from fwca_fdm.pathnames import safe_component
 from fwca_fdm.scenario.files import load_scenario
 from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.sim import run_scenario

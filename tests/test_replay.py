@@ -64,6 +64,7 @@ def test_scenario_file_reflies_the_record(tmp_path, capsys):
     assert again == pytest.approx(res["record_min_separation_m"], abs=1e-6)
 
 
+@pytest.mark.fdm
 def test_replay_fdm_equals_its_record(tmp_path, capsys):
     cfg, out = _campaign(tmp_path, encounters=2, chunk=2, models=["fdm"], variants=["combined"])
     folder, k, model, variant = _commands(out)[0]

@@ -39,7 +39,8 @@ def _summary(model) -> dict:
 def cmd_encounter_model(args) -> int:
     import numpy as np
 
-    from fwca_fdm.output import check_output_dir, output_transaction, safe_component
+    from fwca_fdm.output import check_output_dir, output_transaction
+    from fwca_fdm.pathnames import safe_component
     from fwca_fdm.scenario.encounter_model.reader import read_model
     from fwca_fdm.scenario.encounter_model.sampler import ZeroBin, sample_intruder_tracks, substeps_of
     from fwca_fdm.scenario.encounter_model.tables import DirichletPrior

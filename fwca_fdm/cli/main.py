@@ -39,7 +39,8 @@ def _or(value, default):
 def cmd_run(args) -> int:
     from fwca_fdm.evaluation.runner import run_and_measure, summary_lines, write_run
     from fwca_fdm.law.registry import get_law
-    from fwca_fdm.output import check_output_dir, safe_component
+    from fwca_fdm.output import check_output_dir
+    from fwca_fdm.pathnames import safe_component
     from fwca_fdm.scenario.files import load_scenario
 
     scenario = load_scenario(args.scenario, dense=args.dense)

@@ -14,7 +14,8 @@ from fwca_fdm.campaign.replay import (
 from fwca_fdm.errors import InputError
 from fwca_fdm.evaluation.acmi import write_acmi
 from fwca_fdm.evaluation.runner import run_and_measure
-from fwca_fdm.output import check_output_dir, output_transaction, safe_component
+from fwca_fdm.output import check_output_dir, output_transaction
+from fwca_fdm.pathnames import safe_component
 from fwca_fdm.report.plots import plot_trajectories
 from fwca_fdm.scenario.parse import parse_scenario
 from fwca_fdm.scenario.tomlw import dumps

@@ -24,7 +24,7 @@ def _jobs(args) -> int:
 
 def cmd_compare(args) -> int:
     from fwca_fdm.cli.pipeline import compare, resolve_models, resolve_variants
-    from fwca_fdm.output import safe_component
+    from fwca_fdm.pathnames import safe_component
     from fwca_fdm.scenario.files import load_scenario
 
     scenario = load_scenario(args.scenario)
@@ -39,7 +39,7 @@ def cmd_compare(args) -> int:
 def cmd_report(args) -> int:
     from fwca_fdm.cli.pipeline import build_report, resolve_models, resolve_variants
     from fwca_fdm.law.registry import LAWS
-    from fwca_fdm.output import safe_component
+    from fwca_fdm.pathnames import safe_component
     from fwca_fdm.scenario.files import bundled_scenarios, load_scenario
 
     specs = args.scenarios if args.scenarios else bundled_scenarios()

@@ -13,7 +13,8 @@ from pathlib import Path
 
 from fwca_fdm.evaluation.acmi import write_acmi
 from fwca_fdm.law.registry import get_law
-from fwca_fdm.output import output_transaction, safe_component
+from fwca_fdm.output import output_transaction
+from fwca_fdm.pathnames import safe_component
 from fwca_fdm.report import plots
 from fwca_fdm.report.baselines import baseline_section
 from fwca_fdm.report.claims import claims_overview_lines, claims_table_lines
