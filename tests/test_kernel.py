@@ -8,6 +8,7 @@ from fwca_fdm.campaign.config import parse_campaign
 from fwca_fdm.campaign.encounters import sample_chunk, to_scenarios
 from fwca_fdm.errors import InputError
 from fwca_fdm.law.registry import get_law
+from fwca_fdm.law.rules import RcSpeed
 from fwca_fdm.law.variants import VARIANTS, Variant, get_variant
 from fwca_fdm.sim import batch_kinematic as bk
 from fwca_fdm.sim.batch import run_batch
@@ -74,7 +75,11 @@ PAIRWISE = _chunk(2, seed=5, count=240)
 CONVERGING = _chunk(4, seed=6, count=40)
 
 
-@pytest.mark.parametrize("name", list(VARIANTS))
+#: variants whose R_c^i comes from the broadcast speeds (issue 17): not compiled yet, they fly numpy
+SPEED_AWARE = tuple(n for n in VARIANTS if VARIANTS[n].rc_speed is not RcSpeed.NOMINAL)
+
+
+@pytest.mark.parametrize("name", [n for n in VARIANTS if n not in SPEED_AWARE])
 def test_kernel_equals_numpy_on_random_pairwise_encounters(name):
     law = get_variant(name)
     assert kernel_refusal(law) == ""
@@ -173,6 +178,15 @@ def test_kernel_engine_refuses_what_it_does_not_fly_with_the_reason():
 
     assert "not a variant" in kernel_refusal(Tweaked("t", "t"))
     assert "turn" in kernel_refusal(replace(get_variant("paper"), turn="sideways"))
+
+
+@pytest.mark.parametrize("name", SPEED_AWARE)
+def test_speed_aware_variants_are_refused_and_fly_numpy(name):
+    law = get_variant(name)
+    assert "rc_speed" in kernel_refusal(law)
+    assert not use_kernel(law, Engine.AUTO)
+    with pytest.raises(InputError, match="rc_speed"):
+        use_kernel(law, Engine.KERNEL)
     with pytest.raises(InputError, match="engine"):
         use_kernel(get_variant("paper"), "kernel")
 
