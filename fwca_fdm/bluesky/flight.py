@@ -113,7 +113,7 @@ def _child(workdir: str, out_prefix: str, *scns: str) -> None:
         bs.sim.state = bs.INIT  # QUIT ended the run; the next IC starts a new one
 
 
-def fly_scns(workdir: Path, scn_names: list, *, timeout_s: float = TIMEOUT_S) -> list:
+def fly_scns(workdir: Path, scn_names: list, *, timeout_s: float = TIMEOUT_S, strict: bool = True) -> list:
     """Fly each ``workdir/scenario/<name>`` in one headless BlueSky (a child process); one record each.
 
     Parameters
@@ -124,6 +124,8 @@ def fly_scns(workdir: Path, scn_names: list, *, timeout_s: float = TIMEOUT_S) ->
     scn_names : list of str
         File names inside ``scenario/``, flown one after the other (BlueSky starts once: ~8 s).
     timeout_s : float, s
+    strict : bool
+        Raise when BlueSky refused a command of a file (else the refusals are in ``Flight.errors``).
 
     Returns
     -------
@@ -159,7 +161,7 @@ def fly_scns(workdir: Path, scn_names: list, *, timeout_s: float = TIMEOUT_S) ->
                                       hdg_deg=z["hdg_deg"], active=z["active"], errors=meta["errors"],
                                       asas_dt_s=meta["asas_dt_s"], bank_limit_deg=z["bank_limit_deg"],
                                       variant=meta["variant"]))
-            if meta["errors"]:
+            if strict and meta["errors"]:
                 raise InputError(f"BlueSky refused: {meta['errors'][0]}", key="bluesky", file=name)
     finally:
         for f in (*outs, log):

@@ -36,9 +36,10 @@ from fwca_fdm.scenario.schema import Scenario
 PLUGIN_FILE = "plugins/fwca.py"
 #: BlueSky's scenario folder inside its working directory
 SCENARIO_DIR = "scenario"
-#: OpenAP rotorcraft type whose envelope (|v| <= 44 m/s) never clips a fixed-wing UAV's speed;
-#: BlueSky's fixed-wing types are airliners with minimum speeds far above 23 m/s
-AIRCRAFT_TYPE = "Amzn"
+#: OpenAP rotorcraft type whose envelope (-20..72 m/s) holds every speed a scenario may give (5..60 m/s),
+#: so BlueSky never clips it; BlueSky's fixed-wing types are airliners with minimum speeds far above 60 m/s.
+#: Only its speed envelope matters: turns come from the bank set-points, and speed and altitude are held.
+AIRCRAFT_TYPE = "EC35"
 #: BlueSky's default simulation step, s
 SIM_DT_S = 0.05
 #: a first waypoint this close to the start position is the start itself (skipped), m

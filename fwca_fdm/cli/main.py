@@ -305,6 +305,8 @@ def _add_parsers(sub) -> None:
 
     from fwca_fdm.cli import agents as agents_cli
     agents_cli.add_parsers(sub)
+    from fwca_fdm.cli import bluesky as bluesky_cli
+    bluesky_cli.add_parsers(sub)
 
     reports.add_parsers(sub)
     campaign.add_parsers(sub)
