@@ -161,6 +161,7 @@ def test_export_campaign_chunk_side_by_side(tmp_path):
     (["--bluesky", "crossing_90", "--variant", "vo"], ("variant", "baseline")),
     (["--bluesky", "crossing_90", "--variant", "nope"], ("variant", "unknown")),
     (["--bluesky", "--campaign", "pairwise", "--encounters", "0"], ("encounters",)),
+    (["--bluesky", "--campaign", "pairwise", "--chunk", "-1"], ("chunk",)),
 ])
 def test_export_bad_input_is_one_line_and_writes_nothing(tmp_path, argv, needles):
     out = tmp_path / "bs"
@@ -173,6 +174,42 @@ def test_bluesky_check_bad_step_is_refused(tmp_path):
     rc, _, err = cli("bluesky-check", "crossing_90", "--sim-dt-s", "1.0", "--out", str(tmp_path / "c"))
     one_line_error(rc, err, "sim-dt-s")
     assert not (tmp_path / "c").exists()
+
+
+@needs_bluesky
+@pytest.mark.parametrize("argv, needles", [
+    (["--encounters", "-1"], ("encounters",)),
+    (["--chunk", "100000"], ("chunk",)),
+    (["--variant", "mvp"], ("variant", "baseline")),
+])
+def test_bluesky_check_bad_input_is_one_line(tmp_path, argv, needles):
+    rc, _, err = cli("bluesky-check", "crossing_90", *argv, "--out", str(tmp_path / "c"))
+    one_line_error(rc, err, *needles)
+    assert not (tmp_path / "c").exists()
+
+
+@needs_bluesky
+def test_bluesky_check_options_reach_the_check(tmp_path, monkeypatch):
+    import fwca_fdm.bluesky.check as check
+
+    seen = {}
+
+    def fake(scenarios, encounters, bar, variants, *, sim_dt_s):
+        seen.update(scenarios=[s.name for s in scenarios], encounters=[e.name for e in encounters], bar=bar,
+                    variants=variants, sim_dt_s=sim_dt_s)
+        return []
+
+    monkeypatch.setattr(check, "cross_check", fake)
+    rc, _, err = cli("bluesky-check", "--no-scenarios", "--encounters", "2", "--chunk", "1", "--sim-dt-s", "0.025",
+                     "--out", str(tmp_path / "c"))
+    assert rc == 0, err
+    assert seen == {"scenarios": [], "encounters": ["pairwise_0002000", "pairwise_0002001"], "bar": 30.0,
+                    "variants": ["paper", "combined"], "sim_dt_s": 0.025}
+    rc, _, err = cli("bluesky-check", "head_on", "--variant", "rho_away", "--encounters", "0",
+                     "--out", str(tmp_path / "d"))
+    assert rc == 0, err
+    assert seen["scenarios"] == ["head_on"] and seen["encounters"] == [] and seen["variants"] == ["rho_away"]
+    assert json.loads((tmp_path / "d" / "check.json").read_text())["settings"]["variants"] == ["rho_away"]
 
 
 # ---------------------------------------------------------------------------------------- judging a flight

@@ -115,8 +115,9 @@ class Fwca(ConflictResolution):
             self.params = self.variant.effective_params(self.base_params, heading_lag_s=self.heading_lag_s)
         except InputError as exc:
             return False, f"FWCA: {exc}"
-        # a new law starts in safe mode everywhere
-        self._ids, self._state = [], self.variant.initial_state(0)
+        # a new law starts in safe mode everywhere (aircraft it commands are released at the next update,
+        # with the bank limits kept in _saved_bank_rad)
+        self._state = self.variant.initial_state(len(self._ids))
         self._apply_period()
         return True, self.describe()
 
