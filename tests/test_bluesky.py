@@ -102,8 +102,12 @@ def test_scn_text_sets_law_bank_period_and_paths():
     assert [c[1] for c in cre] == ["A", "B"] and all(c[2] == AIRCRAFT_TYPE for c in cre)
     banks = [float(ln.split()[2]) for ln in lines if ln.startswith("BANK ")]
     assert np.allclose(banks, frames.bank_for_rate_deg(0.6, 19.0), atol=1e-7)
-    # the first waypoint is the start position: only the far end is added
-    assert sum(ln.startswith("ADDWPT A ") for ln in lines) == 1
+    # the first waypoint is the start position: the far end is added, then a point on the extension of
+    # the last segment as far as A flies in the scenario (80 s x 19 m/s)
+    wps = [ln.split() for ln in lines if ln.startswith("ADDWPT A ")]
+    assert len(wps) == 2
+    far = frames.geodetic_to_local(float(wps[1][2]), float(wps[1][3]), (0.0, 0.0))
+    assert np.allclose(far, [1500.0 + 80.0 * 19.0, 0.0], atol=1e-3)
     assert text.splitlines()[-1] == "00:01:20.00>QUIT"
 
 

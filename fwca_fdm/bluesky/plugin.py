@@ -30,7 +30,6 @@ What the method does at each ASAS update (``Traffic.update`` calls
 ``NORESO`` (aircraft nobody avoids) and ``RESOOFF`` (aircraft that avoid
 nobody) are honoured.
 """
-# no ``from __future__ import annotations``: BlueSky reads the string annotations ("txt") of stack commands
 import math
 from dataclasses import fields, replace
 
@@ -131,8 +130,8 @@ class Fwca(ConflictResolution):
                 f"R_c^o {p.r_conflict_out_m:g} m, T {p.control_period_s:g} s (ASAS interval {dt}), "
                 f"heading lag {self.heading_lag_s:g} s")
 
-    @stack.command(name="FWCA")
-    def fwca(self, what: "txt" = "", key: "word" = "", value: "word" = ""):
+    @stack.command(name="FWCA", annotations="[txt,word,word]")
+    def fwca(self, what: str = "", key: str = "", value: str = ""):
         """FWCA [VARIANT name | PARAM key value]: the fwca law's variant and parameters.
 
         Without arguments: show them. PARAM keys: speed_mps, omega_max_rps, r_safe_m,

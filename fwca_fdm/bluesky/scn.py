@@ -15,7 +15,8 @@ A written file, run unchanged in BlueSky 1.1.1 (``bluesky --detached
    the bank of omega_max (eq. 2) for its speed, so BlueSky's own route
    following turns no faster than the law's bound; ``ADDWPT`` for each
    waypoint of its path (the first one is skipped when it is the start
-   position), ``LNAV ON``, ``VNAV OFF``;
+   position) and one on the extension of the last segment (fwca's paths extend
+   past their final waypoint; BlueSky's end there), ``LNAV ON``, ``VNAV OFF``;
 4. ``FF`` (fast time) and, at the scenario's duration, ``QUIT``.
 
 Several scenarios can share one file side by side (a campaign chunk): each is
@@ -106,9 +107,25 @@ def law_commands(law: Law, scenario: Scenario, *, heading_lag_s: float | None = 
     return lines
 
 
+def _extension(path_m: tuple, length_m: float) -> tuple:
+    """A point ``length_m`` beyond the last waypoint on the extension of the last segment, m."""
+    (n0, e0), (n1, e1) = path_m[-2], path_m[-1]
+    seg = math.hypot(n1 - n0, e1 - e0)
+    if seg == 0.0:
+        return (n1, e1)
+    return (n1 + (n1 - n0) / seg * length_m, e1 + (e1 - e0) / seg * length_m)
+
+
 def aircraft_commands(scenario: Scenario, placement: Placement) -> list:
-    """``CRE``/``BANK``/``ADDWPT``/``LNAV``/``VNAV`` commands of a scenario's UAVs."""
+    """``CRE``/``BANK``/``ADDWPT``/``LNAV``/``VNAV`` commands of a scenario's UAVs.
+
+    fwca's guidance flies the last segment extended past the final waypoint; BlueSky's LNAV
+    switches off at the last waypoint and holds whatever track the aircraft has (after a
+    resolution, the avoidance track: it wanders off). So one more waypoint is added on the
+    extension, as far as the UAV flies in the whole scenario, which it never reaches.
+    """
     lines = []
+    duration_s = scenario.duration_s
     omega_max = scenario.params.omega_max_rps
     for u in scenario.uavs:
         acid = callsign(placement.prefix, u.id)
@@ -121,7 +138,7 @@ def aircraft_commands(scenario: Scenario, placement: Placement) -> list:
         waypoints = list(u.path_m)
         if math.dist(waypoints[0], u.position_m) < _SAME_POINT_M:
             waypoints = waypoints[1:]
-        for wp in waypoints:
+        for wp in waypoints + [_extension(u.path_m, u.speed_mps * duration_s)]:
             wlat, wlon = local_to_geodetic(wp, placement.origin_deg)
             lines.append(f"ADDWPT {acid} {float(wlat):.10f} {float(wlon):.10f}")
         lines += [f"LNAV {acid} ON", f"VNAV {acid} OFF"]

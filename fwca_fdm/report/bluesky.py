@@ -6,8 +6,10 @@ DIFFERENCES = (
     "**Safe-mode path following.** fwca flies L1 guidance back onto the reference line; the plugin hands "
     "safe mode to BlueSky's own route following (LNAV: direct to the active waypoint, fly-by turns at the "
     "bank limit), which after a resolution flies straight to the next waypoint instead of rejoining the "
-    "line. This moves the path deviation (BlueSky's is usually smaller: it cuts back at the waypoint, not "
-    "onto the line) and the geometry of any later encounter, not the first closest approach.",
+    "line. This moves the path deviation (either way: BlueSky aims at the waypoint, not back onto the line) "
+    "and the geometry of any later encounter, not the first closest approach. fwca's paths extend past "
+    "their last waypoint; the exported route has one more waypoint on that extension, or BlueSky's LNAV "
+    "would stop at the last one and hold the avoidance track.",
     "**Integration.** fwca integrates eq. (1) exactly (a constant-rate arc per control period, separation "
     "logged at 100 Hz); BlueSky steps heading then position with forward Euler at its step (0.05 s by "
     "default), so a turning aircraft's position leads by about half a step of heading change "
