@@ -226,7 +226,8 @@ def test_judge_flight_minimum_is_refined_and_starts_at_the_scenarios_t0():
     a = np.stack([-600.0 + 19.0 * t, 0 * t], axis=-1)
     b = np.stack([0 * t, -600.0 + 19.0 * t], axis=-1)
     lat, lon = frames.local_to_geodetic(np.stack([a, b], axis=1), place.origin_deg)
-    f = Flight(t, ["A", "B"], lat, lon, np.zeros_like(lat), np.zeros(lat.shape, bool), [], 0.1, np.zeros(2), "none")
+    f = Flight(t, ["A", "B"], lat, lon, np.zeros_like(lat), np.zeros(lat.shape, bool), np.zeros_like(lat), [], 0.1,
+               np.zeros(2), "none")
     j = judge_flight(f, sc, place, 30.0)
     assert j.nmac and j.min_separation_m < 1e-6 and j.max_deviation_m < 1e-6
 
@@ -291,6 +292,19 @@ def test_crossing_90_paper_loses_2rs_combined_keeps_it(flown):
     # the law flew: danger mode in paper/combined, never in none; back to route following at the end
     assert f["paper"].active.any() and f["combined"].active.any() and not f["none"].active.any()
     assert not f["combined"].active[-1].any()
+
+
+@needs_bluesky
+@pytest.mark.parametrize("name", ["paper", "combined", "resooff"])
+def test_bluesky_turns_at_exactly_the_commanded_rate(flown, name):
+    # the heading and bank set-points make BlueSky fly omega for the whole ASAS interval: each step
+    # of a commanded aircraft turns by omega dt (also after BlueSky's route following set the leg's bank)
+    f = flown[1][name]
+    dhdg = (np.diff(f.hdg_deg, axis=0) + 180.0) % 360.0 - 180.0
+    on = f.active[1:]
+    assert on.sum() > 50
+    assert np.allclose(dhdg[on], np.degrees(f.omega_rps[1:][on]) * SIM_DT_S, atol=1e-9)
+    assert (np.abs(f.omega_rps[1:][on]) < 0.6 * 0.999).any()  # not only saturated commands
 
 
 @needs_bluesky

@@ -44,6 +44,9 @@ class Flight:
     lat_deg, lon_deg, hdg_deg : ndarray, deg, shape (K, n)
     active : ndarray of bool, shape (K, n)
         The resolution method commanded the aircraft during the step.
+    omega_rps : ndarray, rad/s, shape (K, n)
+        The plugin's heading-rate command in force during the step (0 where it does not command;
+        NaN when the plugin is not the method).
     errors : list of str
         Commands BlueSky refused (empty for a clean run).
     asas_dt_s : float, s
@@ -60,6 +63,7 @@ class Flight:
     lon_deg: np.ndarray
     hdg_deg: np.ndarray
     active: np.ndarray
+    omega_rps: np.ndarray
     errors: list
     asas_dt_s: float
     bank_limit_deg: np.ndarray
@@ -72,7 +76,7 @@ def _fly_one(bs, scn: str, out: str, errors: list) -> None:
 
     errors.clear()
     bs.stack.stack(f"IC {scn}")
-    t, lat, lon, hdg, act = [], [], [], [], []
+    t, lat, lon, hdg, act, omega = [], [], [], [], [], []
     steps = 0
     while bs.sim.state != bs.END and steps < MAX_STEPS:
         bs.sim.step()
@@ -83,6 +87,9 @@ def _fly_one(bs, scn: str, out: str, errors: list) -> None:
             lon.append(np.array(bs.traf.lon))
             hdg.append(np.array(bs.traf.hdg))
             act.append(np.array(bs.traf.cr.active, dtype=bool))
+            cmd = getattr(bs.traf.cr, "last_omega_rps", None)
+            omega.append(np.array(cmd, dtype=float) if cmd is not None and len(cmd) == bs.traf.ntraf
+                         else np.full(bs.traf.ntraf, np.nan))
     if bs.sim.state != bs.END:
         errors.append(f"no QUIT after {MAX_STEPS} steps")
     variant = getattr(bs.traf.cr, "variant", None)
@@ -90,7 +97,7 @@ def _fly_one(bs, scn: str, out: str, errors: list) -> None:
             "asas_dt_s": float(Timer.gettimer("asas").dt_act),
             "variant": variant.name if variant is not None else ""}
     np.savez(out, t_s=np.array(t), lat_deg=np.array(lat), lon_deg=np.array(lon), hdg_deg=np.array(hdg),
-             active=np.array(act), bank_limit_deg=np.degrees(np.array(bs.traf.ap.bankdef)),
+             active=np.array(act), omega_rps=np.array(omega), bank_limit_deg=np.degrees(np.array(bs.traf.ap.bankdef)),
              meta=np.array(json.dumps(meta)))
 
 
@@ -158,7 +165,8 @@ def fly_scns(workdir: Path, scn_names: list, *, timeout_s: float = TIMEOUT_S, st
             with np.load(out, allow_pickle=False) as z:
                 meta = json.loads(str(z["meta"]))
                 flights.append(Flight(t_s=z["t_s"], ids=meta["ids"], lat_deg=z["lat_deg"], lon_deg=z["lon_deg"],
-                                      hdg_deg=z["hdg_deg"], active=z["active"], errors=meta["errors"],
+                                      hdg_deg=z["hdg_deg"], active=z["active"], omega_rps=z["omega_rps"],
+                                      errors=meta["errors"],
                                       asas_dt_s=meta["asas_dt_s"], bank_limit_deg=z["bank_limit_deg"],
                                       variant=meta["variant"]))
             if strict and meta["errors"]:

@@ -23,7 +23,9 @@ What the method does at each ASAS update (``Traffic.update`` calls
 * **a heading-rate command becomes a heading and a bank set-point**: the
   heading ``psi + omega dt`` at the end of the ASAS interval ``dt`` and the bank
   ``atan(|omega| V / g)`` at which BlueSky turns at ``|omega|`` (it turns at
-  ``g tan(bank) / V`` up to the set-point). omega is already saturated by
+  ``g tan(bank) / V`` up to the set-point, with the leg's bank ``ap.turnphi``
+  when set, else the bank limit ``ap.bankdef``: both get the set-point, both
+  are restored on release). omega is already saturated by
   eq. (2), so the bank never exceeds that of ``omega_max`` (49.3 deg at
   0.6 rad/s and 19 m/s). Speed and altitude stay the autopilot's.
 
@@ -66,7 +68,8 @@ class Fwca(ConflictResolution):
         self.params = self.variant.effective_params(self.base_params, heading_lag_s=self.heading_lag_s)
         self._ids: list = []
         self._state = self.variant.initial_state(0)
-        self._saved_bank_rad = np.zeros(0)
+        self._saved_bank_rad = np.zeros(0)  # bank limit and leg bank of each commanded aircraft at takeover
+        self._saved_turnphi_rad = np.zeros(0)
         #: what the law did at the last update, per aircraft (for logging and tests)
         self.last_danger = np.zeros(0, dtype=bool)
         self.last_omega_rps = np.zeros(0)
@@ -153,7 +156,7 @@ class Fwca(ConflictResolution):
             return
         n = len(ids)
         state = self.variant.initial_state(n)
-        saved = np.full(n, np.nan)
+        saved, saved_phi = np.full(n, np.nan), np.full(n, np.nan)
         old = {acid: k for k, acid in enumerate(self._ids)}
         new_k = np.array([k for k, acid in enumerate(ids) if acid in old], dtype=int)
         old_k = np.array([old[ids[k]] for k in new_k], dtype=int)
@@ -161,7 +164,9 @@ class Fwca(ConflictResolution):
             state.latch[np.ix_(new_k, new_k)] = self._state.latch[np.ix_(old_k, old_k)]
             state.last_emergency_rps[new_k] = self._state.last_emergency_rps[old_k]
             saved[new_k] = self._saved_bank_rad[old_k]
-        self._ids, self._state, self._saved_bank_rad = list(ids), state, saved
+            saved_phi[new_k] = self._saved_turnphi_rad[old_k]
+        self._ids, self._state = list(ids), state
+        self._saved_bank_rad, self._saved_turnphi_rad = saved, saved_phi
 
     # ------------------------------------------------------------------ the resolution
 
@@ -181,14 +186,21 @@ class Fwca(ConflictResolution):
         omega = np.where(commanded, d.omega_cmd_rps, 0.0)
         self.last_danger, self.last_omega_rps = np.asarray(d.danger, dtype=bool), omega
 
+        # BlueSky turns at the leg's bank ap.turnphi when it is set (route following sets it to the bank
+        # limit at every waypoint), else at the bank limit ap.bankdef: the set-point goes into both
         ap = ownship.ap
         was = np.asarray(self.active, dtype=bool)
         taking = commanded & ~was
         self._saved_bank_rad[taking] = ap.bankdef[taking]
+        self._saved_turnphi_rad[taking] = ap.turnphi[taking]
         releasing = was & ~commanded & np.isfinite(self._saved_bank_rad)
         ap.bankdef[releasing] = self._saved_bank_rad[releasing]
+        ap.turnphi[releasing] = self._saved_turnphi_rad[releasing]
         self._saved_bank_rad[~commanded] = np.nan
-        ap.bankdef[commanded] = np.radians(bank_for_rate_deg(omega[commanded], ownship.tas[commanded]))
+        self._saved_turnphi_rad[~commanded] = np.nan
+        bank = np.radians(bank_for_rate_deg(omega[commanded], ownship.tas[commanded]))
+        ap.bankdef[commanded] = bank
+        ap.turnphi[commanded] = bank
 
         timer = Timer.gettimer(ASAS_TIMER)
         dt = float(timer.dt_act) if timer is not None else self.params.control_period_s
