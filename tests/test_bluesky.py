@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from fwca_fdm.bluesky import frames
-from fwca_fdm.bluesky.check import Judged, Pair, judge_flight, summary
+from fwca_fdm.bluesky.check import BLUESKY_PHASE, Judged, Pair, judge_flight, judge_fwca, phase_shifted, summary
 from fwca_fdm.bluesky.flight import Flight
 from fwca_fdm.bluesky.scn import AIRCRAFT_TYPE, SIM_DT_S, Placement, callsign, scn_file_name, scn_text
 from fwca_fdm.cli import main
@@ -237,8 +237,25 @@ def test_summary_counts_agreement_per_set():
     pairs = [Pair("s", "scenario", "paper", 30.0, ok, ok), Pair("e1", "encounter", "paper", 30.0, ok, bad),
              Pair("e2", "encounter", "paper", 30.0, bad, bad)]
     s = summary(pairs)
-    assert s["agreement"]["encounter/paper"] == {"runs": 2, "agree": 1, "nmac_fwca": 1, "nmac_bluesky": 2}
+    assert s["agreement"]["encounter/paper"] == {"runs": 2, "agree": 1, "phase_sensitive": 0, "nmac_fwca": 1,
+                                                 "nmac_bluesky": 2}
     assert [r["scenario"] for r in s["disagreements"]] == ["e1"]
+    sensitive = Pair("e3", "encounter", "paper", 30.0, ok, bad, (29.0, 31.0, 30.5, 30.2))
+    assert sensitive.phase_sensitive and not Pair("e4", "encounter", "paper", 30.0, ok, bad, (31.0, 32.0)).phase_sensitive
+    row = summary([sensitive])["rows"][0]
+    assert row["phase_sensitive"] and not row["bluesky_within_fwca_phases"]  # BlueSky's 10 m is outside 29..31
+
+
+def test_phase_shift_is_a_later_control_grid_on_the_same_approach():
+    sc = load_scenario("crossing_90")
+    sh = phase_shifted(sc, 0.05)
+    for a, b in zip(sc.uavs, sh.uavs):
+        step = np.subtract(b.position_m, a.position_m)
+        assert np.allclose(step, 0.05 * a.speed_mps * np.array([math.cos(a.heading_rad), math.sin(a.heading_rad)]))
+        assert b.path_m == a.path_m and b.heading_rad == a.heading_rad
+    # no avoidance: the same straight flights, the crossing (miss 0) just happens 0.05 s earlier
+    (j0,), (j1,) = judge_fwca([sc], "none", [30.0]), judge_fwca([sh], "none", [30.0])
+    assert j0.min_separation_m < 1e-6 and j1.min_separation_m < 1e-6
 
 
 # ---------------------------------------------------------------------------------------- in BlueSky
@@ -305,6 +322,17 @@ def test_bluesky_turns_at_exactly_the_commanded_rate(flown, name):
     assert on.sum() > 50
     assert np.allclose(dhdg[on], np.degrees(f.omega_rps[1:][on]) * SIM_DT_S, atol=1e-9)
     assert (np.abs(f.omega_rps[1:][on]) < 0.6 * 0.999).any()  # not only saturated commands
+
+
+@needs_bluesky
+def test_bluesky_decides_on_the_states_at_its_phase(flown):
+    # a new command takes effect in the step whose start state the law saw: those start at (k + phase) T
+    f = flown[1]["combined"]
+    changed = np.flatnonzero(np.any(f.omega_rps[1:] != f.omega_rps[:-1], axis=1)) + 1
+    assert changed.size > 10
+    start = f.t_s[changed] - SIM_DT_S
+    frac = np.mod(start / 0.1, 1.0)
+    assert np.allclose(np.minimum(np.abs(frac - BLUESKY_PHASE), 1 - np.abs(frac - BLUESKY_PHASE)), 0.0, atol=1e-6)
 
 
 @needs_bluesky

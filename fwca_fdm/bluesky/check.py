@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -52,7 +52,13 @@ class Judged:
 
 @dataclass(frozen=True)
 class Pair:
-    """One scenario and law in both simulators (``kind``: ``"scenario"`` or ``"encounter"``)."""
+    """One scenario and law in both simulators (``kind``: ``"scenario"`` or ``"encounter"``).
+
+    ``fwca_phases_m`` holds fwca's minimum separation when its control grid starts 0, T/4, T/2
+    or 3T/4 later on the same straight approach (:func:`phase_shifted`, :data:`PHASES`): how much
+    the answer depends on when the law first samples the encounter. BlueSky's ASAS timer has the
+    law decide on the states at T/2, 3T/2, ... (:data:`BLUESKY_PHASE`).
+    """
 
     scenario: str
     kind: str
@@ -60,6 +66,12 @@ class Pair:
     nmac_m: float
     fwca: Judged
     bluesky: Judged
+    fwca_phases_m: tuple = ()
+
+    @property
+    def phase_sensitive(self) -> bool:
+        """fwca's own NMAC verdict changes with the phase of its control grid."""
+        return bool(self.fwca_phases_m) and bool(min(self.fwca_phases_m) < self.nmac_m <= max(self.fwca_phases_m))
 
     @property
     def agree(self) -> bool:
@@ -103,6 +115,33 @@ def judge_fwca(scenarios: list, variant: str, nmac_m: list) -> list:
             sep = float(res.min_separation_m[r])
             out[k] = Judged(sep, bool(sep < nmac_m[k]), float(res.max_deviation_m[r]))
     return out
+
+
+#: control-grid phases of the phase envelope, fractions of T
+PHASES: tuple = (0.0, 0.25, 0.5, 0.75)
+#: the phase at which BlueSky's ASAS timer (every second 0.05 s step, from the second) samples, fraction of T
+BLUESKY_PHASE = 0.5
+
+
+def phase_shifted(scenario: Scenario, delay_s: float) -> Scenario:
+    """The scenario with every UAV ``delay_s`` further along its initial heading (a later control grid).
+
+    Before the law's first decision every UAV flies straight, so this is the same flight
+    sampled by a control grid that starts ``delay_s`` later.
+    """
+    uavs = tuple(replace(u, position_m=(u.position_m[0] + u.speed_mps * delay_s * math.cos(u.heading_rad),
+                                        u.position_m[1] + u.speed_mps * delay_s * math.sin(u.heading_rad)))
+                 for u in scenario.uavs)
+    return replace(scenario, uavs=uavs)
+
+
+def phase_envelope(scenarios: list, variant: str) -> list:
+    """fwca's minimum separation at each of :data:`PHASES`, m, one tuple per scenario."""
+    seps = []
+    for frac in PHASES:
+        shifted = [phase_shifted(sc, frac * sc.params.control_period_s) for sc in scenarios]
+        seps.append([j.min_separation_m for j in judge_fwca(shifted, variant, [0.0] * len(shifted))])
+    return [tuple(float(x) for x in col) for col in np.array(seps).T]
 
 
 def campaign_encounters(campaign: str, count: int, *, chunk: int = 0) -> tuple:
@@ -175,8 +214,9 @@ def cross_check(scenarios: list, encounters: list, encounter_nmac_m: float, vari
     pairs = []
     for (_, scs, places, bars, law, kind), flight in zip(jobs, flights):
         ours = judge_fwca(scs, law.name, bars)
-        for sc, place, bar, mine in zip(scs, places, bars, ours):
-            pairs.append(Pair(sc.name, kind, law.name, bar, mine, judge_flight(flight, sc, place, bar)))
+        envelope = phase_envelope(scs, law.name)
+        for sc, place, bar, mine, env in zip(scs, places, bars, ours, envelope):
+            pairs.append(Pair(sc.name, kind, law.name, bar, mine, judge_flight(flight, sc, place, bar), env))
     return pairs
 
 
@@ -187,13 +227,17 @@ def summary(pairs: list) -> dict:
                       "max_deviation_m": round(p.fwca.max_deviation_m, 3)},
              "bluesky": {"min_separation_m": round(p.bluesky.min_separation_m, 3), "nmac": p.bluesky.nmac,
                          "max_deviation_m": round(p.bluesky.max_deviation_m, 3)},
-             "agree": p.agree} for p in pairs]
+             "fwca_phases_min_separation_m": [round(x, 3) for x in p.fwca_phases_m],
+             "bluesky_within_fwca_phases": bool(min(p.fwca_phases_m) - 0.01 <= p.bluesky.min_separation_m
+                                               <= max(p.fwca_phases_m) + 0.01) if p.fwca_phases_m else False,
+             "phase_sensitive": p.phase_sensitive, "agree": p.agree} for p in pairs]
     agreement = {}
     for kind in ("scenario", "encounter"):
         for v in dict.fromkeys(p.variant for p in pairs):
             mine = [p for p in pairs if p.variant == v and p.kind == kind]
             if mine:
                 agreement[f"{kind}/{v}"] = {"runs": len(mine), "agree": sum(p.agree for p in mine),
+                                            "phase_sensitive": sum(p.phase_sensitive for p in mine),
                                             "nmac_fwca": sum(p.fwca.nmac for p in mine),
                                             "nmac_bluesky": sum(p.bluesky.nmac for p in mine)}
     return {"rows": rows, "agreement": agreement,
