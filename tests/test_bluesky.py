@@ -10,7 +10,6 @@ import io
 import json
 import math
 import os
-import shutil
 import subprocess
 import sys
 from dataclasses import replace
@@ -392,15 +391,24 @@ def test_export_runs_unchanged_in_bluesky_batch_mode(flown, tmp_path):
 
 
 @needs_bluesky
-def test_bluesky_check_command_end_to_end(tmp_path):
-    out = tmp_path / "check"
-    rc, stdout, err = cli("bluesky-check", "crossing_90", "--variant", "paper", "--encounters", "3",
-                          "--out", str(out))
-    assert rc == 0, err
-    data = json.loads((out / "check.json").read_text())
-    rows = {(r["scenario"], r["variant"]): r for r in data["rows"]}
-    assert rows[("crossing_90", "paper")]["fwca"]["nmac"] and rows[("crossing_90", "paper")]["bluesky"]["nmac"]
-    assert data["agreement"]["encounter/paper"]["runs"] == 3
-    assert "| crossing_90 | paper |" in (out / "index.md").read_text()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["check"]  # BlueSky's workdir was temporary
-    shutil.rmtree(out)
+def test_cross_check_end_to_end(flown):
+    # the CLI's wiring is tested above with a stand-in; this flies the real thing, in the fixture's
+    # BlueSky working directory (whose navdata cache spares BlueSky's ~10 s first parse)
+    from fwca_fdm.bluesky.check import campaign_encounters, cross_check
+    from fwca_fdm.report.bluesky import render
+
+    wd, _ = flown
+    enc, bar = campaign_encounters("pairwise", 3)
+    pairs = cross_check([load_scenario("crossing_90")], enc, bar, ["paper"], workdir=wd)
+    s = summary(pairs)
+    rows = {r["scenario"]: r for r in s["rows"]}
+    assert rows["crossing_90"]["fwca"]["nmac"] and rows["crossing_90"]["bluesky"]["nmac"]
+    assert s["agreement"]["encounter/paper"]["runs"] == 3 and len(rows) == 4
+    # straight, unresolved encounters fly the same in both simulators (frames, speeds, timing)
+    for r in s["rows"][1:]:
+        if r["fwca"]["max_deviation_m"] == 0.0:
+            assert abs(r["bluesky"]["min_separation_m"] - r["fwca"]["min_separation_m"]) < 0.01
+            assert r["bluesky"]["max_deviation_m"] < 0.01
+    page = render(s, settings={"bluesky_version": "1.1.1", "sim_dt_s": 0.05, "campaign": "pairwise",
+                               "encounters": 3, "chunk": 0, "variants": ["paper"]})
+    assert "| crossing_90 | paper |" in page and "| encounter/paper | 3 |" in page
