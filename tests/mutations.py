@@ -80,10 +80,10 @@ MUTATIONS = (
     M("comms extrapolate ignored", "fwca_fdm/sim/comms.py", "if cfg.extrapolate:", "if False:", "tests/test_guards.py -k extrapolate"),
     M("FDM Hermite -> linear", "fwca_fdm/sim/jsbsim_backend.py", "sub_pos = h00 * p0 + h10 * period_s * v0 + h01 * p1 + h11 * period_s * v1", "sub_pos = (1 - s) * p0 + s * p1", "tests/test_guards.py -k millimetre"),
     M("judge table ignored by the simulator", "fwca_fdm/sim/base.py", "judge=self.scenario.judge,", "judge=None,", "tests/test_verdicts.py -k verdict_not_the_flight"),
-    M("batch chunk: flies straight", "fwca_fdm/sim/batch_kinematic.py", "new_pos = pos + arc_displacement(psi, omega, speed, tau_end)", "new_pos = pos + arc_displacement(psi, 0.0 * omega, speed, tau_end)", "tests/test_batch_kinematic.py -k chunk_equals_reference_pairwise"),
+    M("batch chunk: flies straight", "fwca_fdm/sim/batch_kinematic.py", "arc_samples(pos, psi, omega, speed, tau[-1:])", "arc_samples(pos, psi, 0.0 * omega, speed, tau[-1:])", "tests/test_batch_kinematic.py -k chunk_equals_reference_pairwise"),
     M("batch chunk: deviation skip ignores the sagitta", "fwca_fdm/sim/batch_kinematic.py", "bound = np.maximum(w[\"dev\"], new_dev) + speed * np.abs(omega) * period ** 2 / 8.0", "bound = np.maximum(w[\"dev\"], new_dev)", "tests/test_batch_kinematic.py -k chunk_equals_reference"),
     M("batch chunk: danger time not counted", "fwca_fdm/sim/batch_kinematic.py", "danger_count[ids] += np.where(live & finite, n_danger, 0)", "pass", "tests/test_batch_kinematic.py -k chunk_equals_reference_pairwise"),
-    M("batch chunk: retires unrecovered encounters", "fwca_fdm/sim/batch_kinematic.py", "done = on_path | recovered", "done = on_path | quiet", "tests/test_batch_kinematic.py -k retiring"),
+    M("batch chunk: retires unrecovered encounters", "fwca_fdm/sim/batch_kinematic.py", "done = on_path | settled", "done = on_path | quiet", "tests/test_batch_kinematic.py -k retiring"),
     M("lockstep: one period too many", "fwca_fdm/sim/lockstep_fdm.py", "self.active &= self.k < self.n_periods", "self.active &= self.k <= self.n_periods", "tests/test_lockstep_fdm.py -k equals_one_by_one"),
     M("lockstep: danger time not counted", "fwca_fdm/sim/lockstep_fdm.py", "self.danger_count[act] += dec.danger[act].sum(axis=1)", "pass", "tests/test_lockstep_fdm.py -k equals_one_by_one"),
     M("lockstep: fine samples ignore the start velocity", "fwca_fdm/sim/lockstep_fdm.py", "sub = hermite_positions(p0, v0, self._pos", "sub = hermite_positions(p0, 0.0 * v0, self._pos", "tests/test_lockstep_fdm.py -k equals_one_by_one"),
@@ -110,6 +110,22 @@ MUTATIONS = (
     M("report --claims ignored", "fwca_fdm/cli/reports.py", "claims=args.claims", 'claims="small"', "tests/test_verdicts.py -k claims_option"),
     M("sweep skip branch removed", "fwca_fdm/experiments/sweep.py", "if data is None:", "if data is None and False:", "tests/test_guards.py -k sweep_skips"),
     M("sweep ignores the judge", "fwca_fdm/experiments/sweep.py", 'data["judge"] = {', "{", "tests/test_verdicts.py -k sweep_uses"),
+    # merged later in the session (issues 16-21): the compiled kernel, equipage, the zero-event rule,
+    # speed-aware radii, the output contract's link check, the campaign lock, the one health/judging
+    # point and path choice, the BlueSky bank, the 3-D cylinder
+    M("kernel: law skipped in the buffer (consulted inside R_c^o / 2)", "fwca_fdm/sim/kernel_flight.py", "act = act or sep[p] <= r_law", "act = act or sep[p] <= 0.5 * r_law", "tests/test_kernel.py -k pairwise"),
+    M("kernel: saturation removed", "fwca_fdm/sim/kernel_stages.py", "cmd[i] = clip(raw, -wmax, wmax)", "cmd[i] = raw", "tests/test_kernel.py -k pairwise"),
+    M("equipage: every UAV equipped", "fwca_fdm/law/equipage.py", "eq = np.arange(nominal.shape[-1]) < self.n_equipped", "eq = np.arange(nominal.shape[-1]) >= 0", "tests/test_equipage.py"),
+    M("stats: zero-event variant always meets the target", "fwca_fdm/campaign/stats.py", "if not positive or ci[1] > target * min(positive):", "if False:", "tests/test_campaign_stats.py -k until_rel_ci_rule"),
+    M("speed_aware: broadcast speeds ignored", "fwca_fdm/law/params.py", "return np.clip(raw, 1.0, RC_SPEED_SCALE_MAX)", "return np.ones_like(raw)", "tests/test_speed_aware.py"),
+    M("output: clean-up follows links", "fwca_fdm/output.py", "        if q.is_symlink():", "        if False:", "tests/test_faults.py -k never_follows_a_link"),
+    M("campaign: no lock", "fwca_fdm/campaign/store.py", "fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)", "pass", "tests/test_campaign_integrity.py -k locked_folder"),
+    M("health: no ground check", "fwca_fdm/sim/jsbsim_backend.py", "(Outcome.FDM_BELOW_GROUND, alt < GROUND_FLOOR_M)", "(Outcome.FDM_BELOW_GROUND, alt < -np.inf)", "tests/test_paths_agree.py -k below_ground"),
+    M("chunk grouped by the scenario's parameters", "fwca_fdm/sim/batch_kinematic.py", "return (scenario.n, flown_params(scenario, law), scenario.duration_s", "return (scenario.n, scenario.params, scenario.duration_s", "tests/test_paths_agree.py -k rc_lag"),
+    M("path chosen by N only", "fwca_fdm/sim/dense.py", "(stored is not None or scenario.n > DENSE_AUTO_N)", "scenario.n > DENSE_AUTO_N", "tests/test_paths_agree.py -k 200_uav"),
+    M("dense: judged at the law's R_s", "fwca_fdm/sim/dense.py", "judge = self.judge if self.judge is not None else Judge.for_params(self.params)", "judge = Judge.for_params(self.params)", "tests/test_paths_agree.py -k judge"),
+    M("BlueSky: bank ignores the speed", "fwca_fdm/bluesky/frames.py", "* np.asarray(speed_mps, dtype=float)", "* 15.0", "tests/test_bluesky.py -k bank_of_omega_max"),
+    M("3-D judge: vertical ignored", "fwca_fdm/scenario/judge.py", "return inside & (np.abs(np.asarray(vertical_sep_m, dtype=float)) < half_height_m)", "return inside", "tests/test_judge_3d.py"),
 )
 
 
@@ -155,7 +171,10 @@ def run_selection(select: str, root: Path, workdir: Path) -> Outcome:
     """Run one pytest selection on the repository copy ``root`` in a child process; classify its result."""
     report = workdir / "junit.xml"
     report.unlink(missing_ok=True)
-    env = dict(os.environ, PYTHONPATH=str(root), PYTHONDONTWRITEBYTECODE="1")
+    # numba's cache checks only the cached function's own file: a copy keeps its own cache, wiped
+    # around a mutation of a compiled module (check), so no mutant's machine code outlives it
+    env = dict(os.environ, PYTHONPATH=str(root), PYTHONDONTWRITEBYTECODE="1",
+               NUMBA_CACHE_DIR=str(workdir / "numba-cache"))
     cmd = [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", "-o", "addopts=",
            f"--junitxml={report}", *select.split()]
     t0 = time.perf_counter()
@@ -221,8 +240,19 @@ def check(m: Mutation, root: Path, workdir: Path) -> Outcome:
         compile(mutated, str(path), "exec")
     except SyntaxError as exc:
         return Outcome(Verdict.ERROR, 0, 0, 0.0, f"the mutant does not compile: {exc}")
-    with _Restore(path, mutated):
-        return run_selection(m.select, root, workdir)
+    compiled = m.file.startswith(_COMPILED)
+    if compiled:
+        shutil.rmtree(workdir / "numba-cache", ignore_errors=True)
+    try:
+        with _Restore(path, mutated):
+            return run_selection(m.select, root, workdir)
+    finally:
+        if compiled:
+            shutil.rmtree(workdir / "numba-cache", ignore_errors=True)
+
+
+#: modules compiled by numba (their cache is wiped around their mutations)
+_COMPILED = ("fwca_fdm/sim/kernel",)
 
 
 #: left out of the scratch copies: not needed by the tests, or large

@@ -11,6 +11,7 @@ from fwca_fdm.law.variants import get_variant
 from fwca_fdm.scenario.files import load_scenario
 from fwca_fdm.scenario.spec import CommsConfig
 from fwca_fdm.sim import batch
+from fwca_fdm.sim import batch_kinematic as bk
 from fwca_fdm.sim.batch import run_batch, run_batch_reference
 from fwca_fdm.sim.batch_kinematic import KinematicChunk, fly_chunk
 from fwca_fdm.sim.outcome import Outcome
@@ -27,6 +28,14 @@ def _campaign(n_uav=2, **enc):
     return parse_campaign({"name": "t", "chunk": 14, "duration_s": 20.0, "encounter": enc})
 
 
+@pytest.fixture(params=["numpy", "kernel"])
+def engine(request, monkeypatch):
+    """Fly the chunk on the numpy reference path or on the compiled kernel (where it flies the law)."""
+    if request.param == "numpy":
+        monkeypatch.setattr(bk, "use_kernel", lambda law, engine: False)
+    return request.param
+
+
 def _assert_same(a, b):
     for f in FIELDS:
         np.testing.assert_allclose(getattr(a, f), getattr(b, f), rtol=0, atol=TOL, err_msg=f)
@@ -35,7 +44,7 @@ def _assert_same(a, b):
 
 
 @pytest.mark.parametrize("variant", ["none", "paper", "combined", "buffer_hold"])
-def test_chunk_equals_reference_pairwise(variant):
+def test_chunk_equals_reference_pairwise(variant, engine):
     cfg = _campaign()
     scs = to_scenarios(cfg, sample_chunk(cfg, 0))
     v = get_variant(variant)
@@ -46,7 +55,7 @@ def test_chunk_equals_reference_pairwise(variant):
 
 
 @pytest.mark.parametrize("variant", ["paper", "multi_max"])
-def test_chunk_equals_reference_converging(variant):
+def test_chunk_equals_reference_converging(variant, engine):
     cfg = _campaign(n_uav=4)
     scs = to_scenarios(cfg, sample_chunk(cfg, 0).take(6))
     v = get_variant(variant)
@@ -108,7 +117,7 @@ def _wandering(seed: int):
     return parse_scenario({"name": f"wander{seed}", "duration_s": 40.0, "uav": uavs})
 
 
-def test_chunk_equals_reference_with_repeated_approaches():
+def test_chunk_equals_reference_with_repeated_approaches(engine):
     scs = [_wandering(s) for s in range(6)]
     for vname in ("none", "paper"):
         v = get_variant(vname)
