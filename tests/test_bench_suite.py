@@ -27,11 +27,20 @@ def test_bench_dense_part_sizes_and_duration(capsys):
         assert r["peak_rss_mb"] >= 0.9 * r["rss_after_run_mb"] > 0 and r["rss_before_run_mb"] > 0
 
 
-def test_bench_kinematic_budget_stops_growth(capsys):
-    res = _bench(capsys, "--parts", "kinematic", "--kinematic-budget-s", "0.01")
-    k = res["kinematic"]
-    assert [c["encounters"] for c in k["chunks"]] == [4]  # the first chunk already exceeds the budget
-    assert k["encounters_per_s_per_core"] == k["chunks"][0]["per_s"] > 0
+def test_bench_kinematic_budget_stops_growth():
+    from fwca_fdm.bench.suite import kinematic_part
+
+    def fake_clock(step_s):  # every chunk "takes" step_s, whatever the machine
+        t = iter(range(10_000))
+        return lambda: step_s * next(t)
+
+    # a chunk taking more than a quarter of the budget stops the growth at once ...
+    k = kinematic_part(budget_s=1.0, duration_s=5.0, clock=fake_clock(0.3))
+    assert [c["encounters"] for c in k["chunks"]] == [4]
+    assert k["encounters_per_s_per_core"] == k["chunks"][0]["per_s"] == pytest.approx(4 / 0.3, abs=0.05)  # rounded to 0.1
+    # ... a fast one grows the chunk 4x until max_encounters
+    k = kinematic_part(budget_s=1.0, duration_s=5.0, max_encounters=64, clock=fake_clock(0.1))
+    assert [c["encounters"] for c in k["chunks"]] == [4, 16, 64]
 
 
 @pytest.mark.fdm

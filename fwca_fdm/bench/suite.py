@@ -159,12 +159,13 @@ def fdm_part(*, aircraft: str, rounds: int, n_steps: int, scenario: str, chunk_e
 
 
 def kinematic_part(*, budget_s: float = 20.0, max_encounters: int = 4096, duration_s: float = 60.0,
-                   seed: int = 0, progress=None) -> dict:
+                   seed: int = 0, progress=None, clock=time.perf_counter) -> dict:
     """Encounters/s of ``run_batch(..., "kinematic", ...)`` in this process (one core).
 
     Chunks grow by 4x from 4 encounters until one takes a quarter of
     ``budget_s`` or ``max_encounters`` is reached; the last chunk's rate is
-    the figure (a vectorised implementation needs large chunks).
+    the figure (a vectorised implementation needs large chunks). ``clock`` (s) is the
+    timer (tests pass a fake one: the stopping rule must not depend on the machine's speed).
     """
     from fwca_fdm.law.registry import get_law as get_variant
     from fwca_fdm.scenario.generate import random_encounter
@@ -177,9 +178,9 @@ def kinematic_part(*, budget_s: float = 20.0, max_encounters: int = 4096, durati
     while True:
         scs = [parse_scenario(random_encounter(rng, n_uav=2, name=f"k{k}", duration_s=duration_s))
                for k in range(size)]
-        t0 = time.perf_counter()
+        t0 = clock()
         run_batch(scs, "kinematic", v)
-        elapsed = time.perf_counter() - t0
+        elapsed = clock() - t0
         runs.append({"encounters": size, "seconds": round(elapsed, 3), "per_s": round(size / elapsed, 1)})
         if progress is not None:
             progress("kinematic", len(runs), 0)
