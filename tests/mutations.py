@@ -73,9 +73,9 @@ MUTATIONS = (
     M("rc_lag ignores the lag", "fwca_fdm/law/params.py", "return 2.0 * params.speed_mps * (tau_turn + heading_lag_s) + 2.0 * params.r_safe_m", "return 2.0 * params.speed_mps * tau_turn + 2.0 * params.r_safe_m", "tests/test_verdicts.py -k rc_lag"),
     M("rc_closing off", "fwca_fdm/law/variants.py", "            bound = r_conflict_closing_bound_m(params)\n", "            return params\n", "tests/test_law.py -k rc_closing"),
     # --- the sparse law (law/sparse.py): equal to the dense law
-    M("sparse: latch kept beyond R_c^o", "fwca_fdm/law/sparse.py", "& (dist <= params.r_conflict_out_m) & valid", "& valid", "tests/test_dense.py -k sparse_law"),
+    M("sparse: latch kept beyond R_c^o", "fwca_fdm/law/sparse.py", "& (dist <= r_out) & valid", "& valid", "tests/test_dense.py -k sparse_law"),
     M("sparse: rule 26 max -> min", "fwca_fdm/law/sparse.py", "np.maximum.at(u_plus, owner[pos], mag[pos])", "np.minimum.at(u_plus, owner[pos], mag[pos])", "tests/test_dense.py -k sparse_law"),
-    M("sparse: entry radius always R_c^i", "fwca_fdm/law/sparse.py", "entry = np.where(danger_prev[pi_], params.r_conflict_out_m, params.r_conflict_in_m)", "entry = params.r_conflict_in_m", "tests/test_dense.py -k sparse_law"),
+    M("sparse: entry radius always R_c^i", "fwca_fdm/law/sparse.py", "entry = np.where(danger_prev[pi_], r_out, r_in)", "entry = r_in", "tests/test_dense.py -k sparse_law"),
     # --- simulator paths
     M("comms extrapolate ignored", "fwca_fdm/sim/comms.py", "if cfg.extrapolate:", "if False:", "tests/test_guards.py -k extrapolate"),
     M("FDM Hermite -> linear", "fwca_fdm/sim/jsbsim_backend.py", "sub_pos = h00 * p0 + h10 * period_s * v0 + h01 * p1 + h11 * period_s * v1", "sub_pos = (1 - s) * p0 + s * p1", "tests/test_guards.py -k millimetre"),
@@ -87,15 +87,15 @@ MUTATIONS = (
     M("lockstep: one period too many", "fwca_fdm/sim/lockstep_fdm.py", "self.active &= self.k < self.n_periods", "self.active &= self.k <= self.n_periods", "tests/test_lockstep_fdm.py -k equals_one_by_one"),
     M("lockstep: danger time not counted", "fwca_fdm/sim/lockstep_fdm.py", "self.danger_count[act] += dec.danger[act].sum(axis=1)", "pass", "tests/test_lockstep_fdm.py -k equals_one_by_one"),
     M("lockstep: fine samples ignore the start velocity", "fwca_fdm/sim/lockstep_fdm.py", "sub = hermite_positions(p0, v0, self._pos", "sub = hermite_positions(p0, 0.0 * v0, self._pos", "tests/test_lockstep_fdm.py -k equals_one_by_one"),
-    M("lockstep: altitude loss not pre-filtered", "fwca_fdm/sim/lockstep_fdm.py", 'ok &= ~(alt_ref - ex["altitude_m"] > limit)', "pass", "tests/test_lockstep_fdm.py -k failed_encounter_stops_alone"),
+    M("health: altitude loss unchecked (lockstep and reference)", "fwca_fdm/sim/jsbsim_backend.py", "(Outcome.FDM_ALTITUDE_LOSS, alt_ref_m - alt > alt_loss_limit_m)", "(Outcome.FDM_ALTITUDE_LOSS, alt_ref_m - alt > np.inf)", "tests/test_lockstep_fdm.py -k failed_encounter_stops_alone"),
     M("dense: time below 2 R_s double-counts period ends", "fwca_fdm/sim/dense.py", "self.below_count += int(np.count_nonzero(below[1:])) + (int(below[0]) if base == 0 else 0)", "self.below_count += int(np.count_nonzero(below))", "tests/test_dense.py -k dense_path_equals_reference"),
     M("dense: mode switches miscounted", "fwca_fdm/sim/dense.py", "self._danger_prev = dec.danger", "pass", "tests/test_dense.py -k dense_path_equals_reference"),
     M("dense: neighbour query radius too small", "fwca_fdm/sim/dense.py", "self.query_radius_m = p.r_detect_m + 2.0 * v_max * self.period_s + 1.0", "self.query_radius_m = 0.5 * p.r_detect_m", "tests/test_dense.py -k dense_path_equals_reference"),
     # --- the judging point (reference metrics, campaign rows)
-    M("judge = law's R_s", "fwca_fdm/evaluation/metrics.py", "    two_rs = judge.nmac_m", "    two_rs = 2.0 * p.r_safe_m", "tests/test_verdicts.py -k inflates"),
-    M("judge: well clear judged at the NMAC bar", "fwca_fdm/evaluation/metrics.py", "well_clear_lost = bool(min_sep < judge.well_clear_m)", "well_clear_lost = bool(min_sep < judge.nmac_m)", "tests/test_verdicts.py -k verdict_not_the_flight"),
-    M("judge: campaign NMAC at the well-clear bar", "fwca_fdm/campaign/tasks.py", '"nmac": sep < cfg.judge.nmac_m', '"nmac": sep < cfg.judge.well_clear_m', "tests/test_campaign.py -k run_task_rows"),
-    M("judge: campaign loss of well clear at the NMAC bar", "fwca_fdm/campaign/tasks.py", '"lowc": sep < cfg.judge.well_clear_m', '"lowc": sep < cfg.judge.nmac_m', "tests/test_campaign.py -k run_task_rows"),
+    M("judge = law's R_s", "fwca_fdm/evaluation/metrics.py", "judge = res.judge if res.judge is not None else Judge.for_params(p)", "judge = Judge.for_params(p)", "tests/test_verdicts.py -k inflates"),
+    M("judge: well clear judged at the NMAC bar", "fwca_fdm/sim/judging.py", "return sep < judge.nmac_m, sep < judge.well_clear_m", "return sep < judge.nmac_m, sep < judge.nmac_m", "tests/test_verdicts.py -k verdict_not_the_flight"),
+    M("judge: campaign NMAC at the well-clear bar", "fwca_fdm/sim/judging.py", "return sep < judge.nmac_m, sep < judge.well_clear_m", "return sep < judge.well_clear_m, sep < judge.well_clear_m", "tests/test_campaign.py -k run_task_rows"),
+    M("judge: campaign rows' NMAC and LoWC swapped", "fwca_fdm/campaign/tasks.py", "nmac, lowc = judge_separations(sep, cfg.judge)", "lowc, nmac = judge_separations(sep, cfg.judge)", "tests/test_campaign.py -k run_task_rows"),
     # --- campaign statistics (campaign/stats.py)
     M("stats: induced ratio counts every NMAC", "fwca_fdm/campaign/stats.py", "(w * m * (1.0 - m_nom)).sum()", "(w * m).sum()", "tests/test_campaign.py -k hand_values"),
     M("stats: P(NMAC) unweighted", "fwca_fdm/campaign/stats.py", 'res["p_nmac"] = _f(wm.sum() / sw)', 'res["p_nmac"] = _f(m.mean())', "tests/test_campaign.py -k hand_values"),
